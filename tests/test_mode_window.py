@@ -98,9 +98,13 @@ def test_span_maximum_of_a_window_matches_a_dense_grid(modes):
     from conductor_cli.engine.harmonic_balance import fourier_basis
     from conductor_cli.engine.problem import _span_maximum
 
+    def model(numbers):
+        return ConductorModel(ModelParams.from_dict(dict(beam_modes=list(numbers),
+                                                         lock_in_mode=int(numbers[0]))))
+
     H = 3
     Cw = np.random.default_rng(11).normal(size=(len(modes), 2 * H + 1))
-    span = _span_maximum(Cw, H, np.array(modes))
+    span = _span_maximum(Cw, H, model(modes))
     xi = np.linspace(0.0, 1.0, 6001)
     theta = np.linspace(0.0, 2 * np.pi, 1441)
     w = np.sin(np.outer(xi, np.array(modes) * np.pi)) @ Cw @ fourier_basis(H, theta).T
@@ -108,4 +112,4 @@ def test_span_maximum_of_a_window_matches_a_dense_grid(modes):
     assert dense <= span * (1 + 1e-12)
     assert span - dense < 1e-4 * dense  # measured 3e-7 (3, 5) and 2.3e-5 (25-27)
     # the mode numbers matter: the same coefficients on modes 1..n give another maximum
-    assert abs(_span_maximum(Cw, H, np.arange(1, len(modes) + 1)) - span) > 1e-3 * span
+    assert abs(_span_maximum(Cw, H, model(range(1, len(modes) + 1))) - span) > 1e-3 * span

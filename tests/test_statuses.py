@@ -124,6 +124,6 @@ def test_a_basis_without_the_damper_compliance_is_unconverged():
     thin = {"basis": dict(GOOD_BASIS["basis"], damper_compliance_share=0.4)}
     checks = honest_checks(ok, thin, ENG)
     assert [s for s, _ in checks] == ["basis_unconverged"]
-    assert "40.0% of the static compliance" in checks[0][1]
+    assert "40.0% of the compliance" in checks[0][1]
     full = {"basis": dict(GOOD_BASIS["basis"], damper_compliance_share=0.99)}
     assert honest_checks(ok, full, ENG) == []

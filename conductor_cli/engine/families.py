@@ -241,9 +241,13 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
     edges = edge_modes(params)
     harmonic = 0.0
     edge = 0.0 if edges else None
+    omegas = []
     for b in branches:
         for p in b.points:
-            C, _ = hb.split(p.z)
+            C, omega = hb.split(p.z)
+            obs = getattr(p, "observables", None)
+            if obs is None or obs.amplitude > 0:  # not the zero-amplitude Hopf ends
+                omegas.append(float(omega))
             first = math.hypot(C[j, 1], C[j, 2])
             if first <= 0:
                 continue
@@ -253,37 +257,51 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
                 edge = max(edge, float(sizes[:-1].max() / sizes[-1]))
     return {"harmonic_ratio": harmonic, "edge_mode_ratio": edge,
             "edge_modes": [params.mode_numbers[k] for k in edges],
-            "damper_compliance_share": damper_compliance_share(params)}
+            "damper_compliance_share": damper_compliance_share(
+                params, np.linspace(min(omegas), max(omegas), 5) if omegas else None)}
 
 
-def damper_compliance_share(params: ModelParams) -> float | None:
-    """min over the dampers p of the share of the bare span's static compliance at the
-    damper point that the mode basis holds:
+def damper_compliance_share(params: ModelParams, omegas=None) -> float | None:
+    """min over the dampers p (and the frequencies ``omegas``) of the share of the bare span's
+    compliance at the damper point that the basis holds:
 
-        sum_{i in basis} sin^2(i pi xi_p) / K_i  /  sum_{i >= 1} sin^2(i pi xi_p) / K_i,
-        K_i = (i pi)^4 + 2 s^2 (i pi)^2   (the modal stiffness; nondimensional)
+        1 - |R_C,p(omega) - R_psi,p(omega)| / G_0(xi_p, xi_p),
+        R_C,p(omega) = sum_{i not in basis} 2 sin^2(i pi xi_p) / (K_i - omega^2)
+                     (the omitted sine modes; K_i = (i pi)^4 + 2 s^2 (i pi)^2)
+        R_psi,p(omega) = sum_r 2 psi_r(xi_p)^2 / (Lambda_r - omega^2)
+                     (the residual modes, model/residual_modes.py; 0 without them)
 
-    (the full sum to i = max(10^5, 200/xi_p), the rest below 1e-9 of it). A damper near a
-    clamp (xi_p << 1) moves with sum_i w_i sin(i pi xi_p), whose terms grow like i pi xi_p up
-    to i ~ 1/xi_p: the omitted modes respond quasi-statically to the damper force and make
-    its attachment more compliant. Measured on the Aster 570 case (damper at 1 m of 350 m):
-    the lock-in amplitude's error against N = 2048 is 16 % for the one-mode window (share
-    0.006), 2.7 % at N = 200 (0.83), 0.26 % at N = 1024 (0.98) (docs/performance.md Sec. 6).
-    None without dampers."""
+    with G_0 the full static compliance (closed form, model/residual_modes.py:
+    static_green). Without residual modes and ``omegas`` this is the static share
+    sum_{i in basis} sin^2(i pi xi_p)/K_i over the full sum; with residual modes and no
+    ``omegas`` it is taken at their reference frequency, where it is 1 by construction, so
+    :func:`basis_check` passes the traced orbits' frequencies. A damper near a clamp
+    (xi_p << 1) moves with sum_i w_i sin(i pi xi_p), whose terms grow like i pi xi_p up to
+    i ~ 1/xi_p: the omitted modes respond to the damper force and make its attachment more
+    compliant. Measured on the Aster 570 case (damper at 1 m of 350 m), static share: the
+    lock-in amplitude's error against N = 2048 is 16 % for the one-mode window (share
+    0.006), 2.7 % at N = 200 (0.83), 0.26 % at N = 1024 (0.98) (docs/performance.md
+    Sec. 6). None without dampers."""
+    from conductor_cli.model.residual_modes import omitted_compliance, residual_modes_of
+
     if not params.dampers:
         return None
-    modes = np.asarray(params.mode_numbers, dtype=int)
+    res = residual_modes_of(params) if params.residual_modes else None
+    if omegas is None:
+        omegas = [0.0] if res is None else [res.omega_r]
+    omegas = np.atleast_1d(np.asarray(omegas, dtype=float))
     shares = []
-    for d in params.dampers:
+    for p, d in enumerate(params.dampers):
         xi = min(d.xi_s, 1.0 - d.xi_s)
         if xi <= 0.0:
             continue
-        i = np.arange(1, max(100_000, int(200.0 / xi)) + 1, dtype=float)
-        k = i * np.pi
-        terms = np.sin(k * d.xi_s) ** 2 / (k**4 + 2.0 * params.s**2 * k**2)
-        total = float(terms.sum())
+        total, omitted = omitted_compliance(params.mode_numbers, params.s, d.xi_s, omegas)
+        if res is not None:
+            phi = res.at_dampers[p]
+            omitted = omitted - (2.0 * phi**2 / (res.stiffness[None, :]
+                                                 - omegas[:, None] ** 2)).sum(axis=1)
         if total > 0.0:
-            shares.append(float(terms[modes - 1].sum()) / total)
+            shares.append(1.0 - float(np.max(np.abs(omitted))) / total)
     return min(shares) if shares else None
 
 

@@ -418,7 +418,7 @@ class PeriodicOrbitProblem:
         elif not span:
             disp = float("nan")
         else:
-            disp = _span_maximum(C[m.iw], H, m.mode_numbers)
+            disp = _span_maximum(C[m.iw], H, m)
         return Observables(
             omega=omega,
             period=2.0 * np.pi / omega,
@@ -482,28 +482,37 @@ class PeriodicOrbitProblem:
         return self.make_point(u, tangent=t, bordered_sign=sign, iterations=iters)
 
 
-def _span_maximum(Cw: np.ndarray, H: int, mode_numbers: np.ndarray) -> float:
-    """max over xi in [0, 1] and one period of |w(xi, t)| = |sum_i w_i(t) sin(i pi xi)| for
-    N > 1 (i over ``mode_numbers``: 1..N or a mode window): a 401-point grid in xi, refined
-    around its maximum by :func:`_refine_span_max`."""
-    xi = np.linspace(0.0, 1.0, 401)
-    coeffs = np.sin(np.outer(xi, np.asarray(mode_numbers) * np.pi)) @ Cw
-    vals = trig_max_abs(coeffs, H)
+def _span_maximum(Cw: np.ndarray, H: int, model) -> float:
+    """max over xi in [0, 1] and one period of |w(xi, t)| = |sum_i w_i(t) phi_i(xi)| for
+    N > 1 (phi_i = sin(i pi xi) over ``model.mode_numbers``, 1..N or a mode window, and the
+    residual modes' shapes): a 401-point grid in xi, refined around its maximum by
+    :func:`_refine_span_max`."""
+    xi, shapes = _span_grid(model)
+    vals = trig_max_abs(shapes @ Cw, H)
     k = int(np.argmax(vals))
     disp = float(vals[k])
     if 0 < k < len(xi) - 1:
-        disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, mode_numbers)
+        disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, model)
     return disp
 
 
+def _span_grid(model):
+    """(the 401-point grid in xi, the basis functions on it), kept on the model."""
+    grid = getattr(model, "_span_grid_cache", None)
+    if grid is None:
+        xi = np.linspace(0.0, 1.0, 401)
+        grid = (xi, model.basis_shapes(xi))
+        model._span_grid_cache = grid
+    return grid
+
+
 def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
-                     mode_numbers: np.ndarray) -> float:
+                     model) -> float:
     """Maximum over xi in [lo, hi] of the span displacement's time maximum, by six nested
     33-point grids (vectorised; final bracket ~1e-10 of the span)."""
-    modes = np.asarray(mode_numbers) * np.pi
     for _ in range(6):
         xi = np.linspace(lo, hi, 33)
-        vals = trig_max_abs(np.sin(np.outer(xi, modes)) @ Cw, H)
+        vals = trig_max_abs(model.basis_shapes(xi) @ Cw, H)
         k = int(np.argmax(vals))
         best = max(best, float(vals[k]))
         h = xi[1] - xi[0]

@@ -42,6 +42,7 @@ STEADY_STATUSES = {
 def state_columns(params: ModelParams) -> list[str]:
     """Names of the state components: w1..wN, v1..vn, q, dw1..dwN, dv1..dvn, dq."""
     pos = [f"w{i}" for i in params.mode_numbers]
+    pos += [f"wr{r}" for r in range(1, params.n_residual_modes + 1)]
     pos += [f"v{p}" for p in range(1, params.n_dampers + 1)]
     pos += ["q"]
     return pos + ["d" + c for c in pos]

@@ -60,6 +60,15 @@ class ConductorModel:
         self.k = np.array([dm.k for dm in p.dampers])
         self.gamma = np.array([dm.gamma for dm in p.dampers])
         self.self_damping = p.self_damping
+        self.residual = None
+        if p.residual_modes:  # residual-flexibility modes after the sine modes
+            from conductor_cli.model.residual_modes import residual_modes_of
+
+            self.residual = res = residual_modes_of(p)
+            self.modal_wavenumber_sq = np.concatenate([self.modal_wavenumber_sq,
+                                                       res.wavenumber_sq])
+            self.modal_stiffness = np.concatenate([self.modal_stiffness, res.stiffness])
+            self.S = np.concatenate([self.S, res.at_dampers], axis=1)
         self.modal_omega = np.sqrt(self.modal_stiffness)  # Omega_i of the bare mode
         self.mass_ww = np.eye(self.N) + 2.0 * (self.S.T * self.alpha_1) @ self.S
         self.inv_mass_ww = np.linalg.inv(self.mass_ww)
@@ -283,10 +292,19 @@ class ConductorModel:
         return out
 
     # -- observables -------------------------------------------------------------------
+    def basis_shapes(self, xi) -> np.ndarray:
+        """The basis functions at the points ``xi``, shape (len(xi), N): sin(i pi xi) for the
+        sine modes, then the residual modes' shapes (:mod:`residual_modes`)."""
+        xi = np.atleast_1d(np.asarray(xi))
+        out = np.sin(np.outer(xi, self.mode_numbers * np.pi))
+        if self.residual is not None:
+            out = np.concatenate([out, self.residual.shapes(xi)], axis=1)
+        return out
+
     def displacement(self, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
-        """w(xi, tau) = sum_i w_i sin(i pi xi) for states x (2d, m): returns (len(xi), m)."""
-        i = self.mode_numbers
-        return np.sin(np.outer(np.atleast_1d(xi), i * np.pi)) @ np.atleast_2d(x.T).T[self.iw]
+        """w(xi, tau) = sum_i w_i phi_i(xi) for states x (2d, m): returns (len(xi), m)
+        (phi_i = sin(i pi xi), and the residual modes' shapes)."""
+        return self.basis_shapes(xi) @ np.atleast_2d(x.T).T[self.iw]
 
     def damper_stroke(self, x: np.ndarray) -> np.ndarray:
         """Relative stroke v_p - w(xi_p) of each damper, shape (n, m) (or (n,))."""

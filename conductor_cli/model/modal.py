@@ -87,7 +87,9 @@ class ModalResult:
                 dominant.append(f"damper {p}")
             else:
                 numbers = self.mode_numbers or tuple(range(1, N + 1))
-                dominant.append(f"beam {numbers[int(np.argmax(shape[:N]))]}")
+                k = int(np.argmax(shape[:N]))
+                dominant.append(f"beam {numbers[k]}" if k < len(numbers)
+                                else f"residual {k - len(numbers) + 1}")
         return pd.DataFrame(
             {
                 "mode": np.arange(1, len(self) + 1),

@@ -173,6 +173,14 @@ def _mode_numbers(spec: Spec, name: str, value: Any) -> int | tuple[int, ...]:
     return modes
 
 
+def _flag(spec: Spec, name: str, value: Any) -> bool:
+    """A yes/no key: true or false (YAML booleans), nothing else."""
+    if not isinstance(value, bool):
+        raise ParameterError(name, f"must be true or false, got {_short(value)}", value=value,
+                             allowed="true or false")
+    return value
+
+
 def _self_damping_term(spec: Spec, name: str, value: Any) -> SelfDampingTerm:
     """``self_damping``: a SelfDampingTerm or a mapping {coefficient, exponent_y, exponent_f}."""
     return SelfDampingTerm.coerce(value)
@@ -311,6 +319,10 @@ class ModelParams:
         "a conductor: block also a power-law name of docs/ebm.md, e.g. kraus)",
         optional=True, parser=_self_damping_term,
         allowed_text="null or a mapping {coefficient, exponent_y, exponent_f}")
+    residual_modes: bool = param(
+        False, "add the residual-flexibility modes of the sine modes left out of the basis, "
+        "condensed at the damper points at the lock-in mode's frequency (docs/model.md "
+        "Sec. 12)", parser=_flag, allowed_text="true or false")
 
     def __post_init__(self):
         dampers = self.dampers
@@ -343,9 +355,19 @@ class ModelParams:
         return self.beam_modes
 
     @property
+    def n_residual_modes(self) -> int:
+        """Residual-flexibility modes after the sine modes (:mod:`residual_modes`): one per
+        distinct damper position and side of the lock-in frequency with omitted modes on
+        it (none unless ``residual_modes``)."""
+        if not self.residual_modes:
+            return 0
+        return _residual_count(self)
+
+    @property
     def n_beam_modes(self) -> int:
-        """Number of beam modes in the basis (N, or the window's length)."""
-        return len(self.mode_numbers)
+        """Number of beam coordinates: the sine modes (N, or the window's length) and the
+        residual modes."""
+        return len(self.mode_numbers) + self.n_residual_modes
 
     @property
     def lock_in_index(self) -> int:
@@ -436,6 +458,8 @@ class ModelParams:
             value = getattr(self, name)
             if name in ("lift_reference_omega_s", "self_damping") and value is None:
                 continue  # off by default: no key (hashes of such studies unchanged)
+            if name == "residual_modes" and not value:
+                continue
             if name == "beam_modes" and isinstance(value, tuple):
                 value = list(value)
             elif name == "self_damping":
@@ -455,6 +479,13 @@ class ModelParams:
     @property
     def n_states(self) -> int:
         return 2 * self.n_dof
+
+
+def _residual_count(params: ModelParams) -> int:
+    """Number of residual modes of ``params`` (the model's own construction, cached)."""
+    from conductor_cli.model.residual_modes import residual_modes_of
+
+    return residual_modes_of(params).count
 
 
 GLOBAL_SPECS = specs(ModelParams)

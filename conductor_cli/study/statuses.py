@@ -10,9 +10,10 @@ basis_unconverged   the discretisation is at its truncation on some orbit: the l
                     the edge of a mode window exceeds EDGE_MODE_RATIO_MAX of the lock-in mode
                     (engine.families.basis_check; a one-mode window and the full basis have
                     no edge mode and are checked in harmonics only), or the basis holds less
-                    than DAMPER_COMPLIANCE_SHARE_MIN of the static compliance at a damper
-                    point (families.damper_compliance_share: the modes above the basis
-                    that a damper near a clamp needs)
+                    than DAMPER_COMPLIANCE_SHARE_MIN of the compliance at a damper point
+                    over the orbits' frequencies (families.damper_compliance_share: the
+                    omitted modes that a damper near a clamp deflects; residual modes,
+                    ``model.residual_modes``, hold them)
 outside_law_range   a stable orbit's antinode amplitude y/D exceeds the range where the laws
                     the model uses are fitted: 0.8 for the calibrated wake (its fit range,
                     docs/model.md Sec. 9), 1.0 otherwise (the wind power laws of
@@ -72,10 +73,10 @@ def honest_checks(data: pd.DataFrame, families: Mapping[str, Any] | None,
                     " widen the mode window"))
     share = basis.get("damper_compliance_share")
     if share is not None and share < DAMPER_COMPLIANCE_SHARE_MIN:
-        out.append(("basis_unconverged", f"the mode basis holds {share:.1%} of the static "
+        out.append(("basis_unconverged", f"the mode basis holds {share:.1%} of the "
                     f"compliance at a damper point (< {DAMPER_COMPLIANCE_SHARE_MIN:.0%}): the "
-                    "modes above it that the damper deflects quasi-statically are missing "
-                    "(docs/performance.md Sec. 6)"))
+                    "omitted modes that the damper deflects are missing (model.residual_modes:"
+                    " true adds them; docs/model.md Sec. 12)"))
     limit = float(engineering.get("law_y_over_d_max", Y_OVER_D_LAW_MAX))
     if len(stable) and "y_over_D" in stable:
         worst = float(pd.to_numeric(stable["y_over_D"]).max())
