@@ -21,7 +21,6 @@ import json
 import os
 import resource
 import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
