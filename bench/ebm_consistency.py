@@ -7,7 +7,8 @@ Runs ``conductor sweep`` on each study (default: configs/aster570_350m{,_2ms,_da
 _damper_2ms}.yaml) into a temporary directory and prints, per study, the largest stable
 lock-in orbit at ``wind.speed`` (interpolated in wind speed along the branch table), its tuning
 nu = omega_s/omega, the EBM y_max there, and the stable orbit at nu = 1
-(:func:`conductor_cli.study.ebm_compare.tuned_orbits`) against the EBM at its frequency.
+(:func:`conductor_cli.study.ebm_compare.tuned_orbits`) against the EBM at its frequency; the
+EBM with both attachments (``ebm.attachment``: free_wave, the usual one, and compliant).
 """
 
 from __future__ import annotations
@@ -62,17 +63,21 @@ def main() -> None:
             data = data[data["family"] == "lock-in"]
             speed = study.physical.wind.speed
             y, nu = at_speed(data, speed)
-            ebm, _ = run_ebm(study, dict(study.ebm_block, wind_speed=[0.99 * speed,
-                                                                      1.01 * speed], points=3))
-            y_ebm = 1e3 * float(ebm.y_max[1])
-            line = (f"{config.stem}: V = {speed:g} m/s: nonlinear {y:.2f} mm (nu = {nu:.4f}), "
-                    f"EBM {y_ebm:.2f} mm (y/D {ebm.y_over_d[1]:.2f}), ratio {y / y_ebm:.3f}")
+            line = f"{config.stem}: V = {speed:g} m/s: nonlinear {y:.2f} mm (nu = {nu:.4f})"
             r = study.physical.conductor.r
-            for t in tuned_orbits(data):
-                y1 = 1e3 * t.displacement_max * r
-                e1 = 1e3 * ebm_at_frequency(study, t.frequency_hz)
-                line += (f"; nu = 1 at {t.frequency_hz:.4f} Hz: {y1:.2f} mm, EBM {e1:.2f} mm, "
-                         f"ratio {y1 / e1:.3f}")
+            tuned = tuned_orbits(data)
+            for att in ("free_wave", "compliant"):
+                ebm, _ = run_ebm(study, dict(study.ebm_block or {}, attachment=att,
+                                             wind_speed=[0.99 * speed, 1.01 * speed],
+                                             points=3))
+                y_ebm = 1e3 * float(ebm.y_max[1])
+                line += (f"\n  EBM ({att}) {y_ebm:.2f} mm (y/D {ebm.y_over_d[1]:.2f}), ratio "
+                         f"{y / y_ebm:.3f}")
+                for t in tuned:
+                    y1 = 1e3 * t.displacement_max * r
+                    e1 = 1e3 * ebm_at_frequency(study, t.frequency_hz, attachment=att)
+                    line += (f"; nu = 1 at {t.frequency_hz:.4f} Hz: {y1:.2f} mm, EBM "
+                             f"{e1:.2f} mm, ratio {y1 / e1:.3f}")
             print(line, flush=True)
 
 

@@ -31,6 +31,7 @@ model:
   beam_modes: [27]
   lock_in_mode: 27
   self_damping: kraus
+  residual_modes: true     # the omitted modes at the damper (docs/model.md Sec. 12)
 wind:
   speed: 1.0
 continuation:

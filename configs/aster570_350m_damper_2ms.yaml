@@ -29,6 +29,7 @@ model:
   beam_modes: [54]
   lock_in_mode: 54
   self_damping: kraus
+  residual_modes: true     # the omitted modes at the damper (docs/model.md Sec. 12)
 wind:
   speed: 2.0
 continuation:

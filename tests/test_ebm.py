@@ -350,3 +350,75 @@ def test_ebm_dampers_from_physical_and_from_model_groups_agree(tmp_path):
     bare, ctx = run_ebm(load_study(bare_path), block)
     assert ctx["dampers"] == ()
     assert np.all(bare.y_max >= a.y_max) and np.any(bare.y_max > 1.5 * a.y_max)
+
+
+# -- the compliant attachment (ebm.attachment: compliant) -----------------------------------
+def test_attachment_receptance_is_the_finite_span_modal_sum_without_the_resonant_mode():
+    """The semi-infinite beam's reactive receptance at the damper against the 350 m span's
+    exact modal sum over every sine mode but the resonant one j, at f_j (measured within
+    0.43 % for j <= 100 at 1 m; 2.5 % at j = 177), and its taut-string limit x/T."""
+    from conductor_cli.model.ebm import attachment_receptance
+    from conductor_cli.model.residual_modes import modal_stiffness, omitted_compliance
+
+    s = math.sqrt(SPAN.T * SPAN.L**2 / (2.0 * SPAN.EI))
+    t_s = SPAN.L**2 * math.sqrt(SPAN.m / SPAN.EI)
+    for j in (27, 54, 100):
+        w = math.sqrt(modal_stiffness(j, s))
+        _, R = omitted_compliance([j], s, 1.0 / SPAN.L, [w])
+        modal = float(R[0]) * SPAN.L**3 / SPAN.EI
+        H = attachment_receptance(w / (2 * math.pi * t_s), SPAN, 1.0, 1.0)
+        assert H == pytest.approx(modal, rel=6e-3)
+    string = EbmSpan(L=350.0, T=37060.0, m=1.571, EI=1e-9, D=0.03105)
+    k = float(wavenumber(2.0, string))
+    assert attachment_receptance(2.0, string, 0.7, 0.7) == pytest.approx(
+        math.sin(2 * k * 0.7) / (2 * string.T * k), rel=1e-6)
+    assert attachment_receptance(2.0, string, 0.7, 1.3) == attachment_receptance(
+        2.0, string, 1.3, 0.7)
+
+
+@pytest.mark.parametrize("K3", [0.0, 4e7])
+def test_compliant_attachment_solves_its_equation(K3):
+    """One damper: W = y sin(kappa x) / (1 + i omega Z(W) H) (Z at W's own stroke for a cubic
+    spring), so the damper power is 1/2 Re Z |omega W|^2 with that W; a mass-like damper
+    below the segment's resonance moves more than the free wave."""
+    from conductor_cli.model.ebm import (
+        _attachment_amplitudes,
+        _powers,
+        attachment_receptance,
+        damper_stroke,
+    )
+
+    d = EbmDamper(x_d=1.0, M_c=0.9, M_d=1.8, K=5.0e4, C_d=100.0, K3=K3)
+    f = 6.0
+    omega = 2 * math.pi * f
+    y = np.array([0.002, 0.02])
+    W = _attachment_amplitudes(y, f, SPAN, (d,))[0]
+    H = attachment_receptance(f, SPAN, 1.0, 1.0)
+    free = y * math.sin(float(wavenumber(f, SPAN)) * 1.0)
+    stroke = damper_stroke(omega, d, W) if K3 else None
+    Z = damper_impedance(omega, d, stroke)
+    np.testing.assert_allclose(W, np.abs(free / (1 + 1j * omega * Z * H)), rtol=1e-10)
+    _, _, pd_c = _powers(y, f, SPAN, WIND_POWER_LAWS["cigre"], _NO_DAMPING, (d,), "compliant")
+    np.testing.assert_allclose(pd_c, 0.5 * np.real(Z) * (omega * W) ** 2, rtol=1e-10)
+    assert np.all(W > free)
+
+
+class _NoDamping:
+    name = "none"
+
+    def power_per_length(self, y, f, T):
+        return np.zeros_like(np.asarray(y, dtype=float))
+
+
+_NO_DAMPING = _NoDamping()
+
+
+def test_attachment_name_is_checked():
+    with pytest.raises(ParameterError, match="free_wave, compliant"):
+        solve_ebm([5.0], SPAN, WIND_POWER_LAWS["cigre"], _NO_DAMPING, (DAMPER,),
+                  attachment="rigid")
+    from conductor_cli.study.ebm_report import parse_ebm_block
+
+    with pytest.raises(ParameterError, match="ebm.attachment"):
+        parse_ebm_block({"attachment": "rigid"})
+    assert parse_ebm_block({"attachment": "compliant"}).attachment == "compliant"

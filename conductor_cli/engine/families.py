@@ -233,6 +233,8 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
                      sum_k |C_edge,k| / sum_k |C_j,k| over the harmonics k >= 1 (each sum an
                      upper bound of max_theta |w|; None when there is no edge: a one-mode
                      window or the full basis)
+    damper_compliance_share  :func:`damper_compliance_share` over the frequency band of the
+                     stable orbits (all orbits when no stability is known)
 
     A large ratio means the truncated harmonics or the modes beyond the window would carry
     a comparable share: the basis is not converged for that orbit."""
@@ -245,9 +247,9 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
     for b in branches:
         for p in b.points:
             C, omega = hb.split(p.z)
-            obs = getattr(p, "observables", None)
-            if obs is None or obs.amplitude > 0:  # not the zero-amplitude Hopf ends
-                omegas.append(float(omega))
+            obs, fl = getattr(p, "observables", None), getattr(p, "floquet", None)
+            if (obs is None or obs.amplitude > 0) and (fl is None or fl.stable):
+                omegas.append(float(omega))  # the stable orbits: the answer a job gives
             first = math.hypot(C[j, 1], C[j, 2])
             if first <= 0:
                 continue

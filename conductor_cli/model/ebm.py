@@ -16,7 +16,22 @@ impedance (force / velocity) of the project's damper model at its attachment poi
 mass M_c, suspended mass M_d on a spring K (+ cubic K3, equivalent-linearised at the stroke)
 and a dashpot C_d (docs/model.md; the same damper as the nonlinear model).
 
-The damper is assumed not to change the standing wave (the usual EBM assumption). The
+The damper is assumed not to change the standing wave (the usual EBM assumption,
+``attachment="free_wave"``, the default). ``attachment="compliant"`` keeps the free wave's
+amplitude but lets the damper's own force move its attachment point through the span end's
+reactive receptance (:func:`attachment_receptance`)::
+
+    W_p = y_max sin(kappa x_p) - sum_q H_pq i omega Z_q W_q,
+    H_pq = sin(kappa x_<) cos(kappa x_>) / (T kappa)   (taut string; dampers at one end)
+
+the real part of the Green function sin(kappa x_<) exp(-i kappa x_>) / (T kappa) of a
+semi-infinite taut string fixed at the end, with the bending correction of
+:func:`attachment_receptance` (its imaginary part is the power radiated into the span, which
+the balance itself accounts for); for kappa x << 1 it is the spring T/x of the segment
+between the clamp and the damper. Pd = 1/2 Re Z_p |omega W_p|^2. The nonlinear
+model holds the same physics in its residual modes (docs/model.md Sec. 12); the free-wave
+EBM does not, which matters when the damper's mass resonates on that segment
+(docs/engineering.md Sec. 7). The
 balance is the first amplitude, going up from zero, where the net input L Pw - L Psd - sum Pd
 changes sign from positive to negative (a stable balance). Statuses per frequency:
 ``ok``; ``outside_law_range`` (a balance, but y_max/D outside the wind law's fitted range);
@@ -158,6 +173,62 @@ def damper_impedance(omega: float, d: EbmDamper, stroke=None):
     return (-(omega**2) * d.M_c + (K_eq + 1j * omega * d.C_d) * H) / (1j * omega)
 
 
+#: how the damper's attachment moves: with the free standing wave, or also under the damper's
+#: own force through the span end's receptance (module docstring)
+ATTACHMENTS = ("free_wave", "compliant")
+
+
+def attachment_receptance(f: float, span: EbmSpan, x_a: float, x_b: float) -> float:
+    """H [m/N]: the reactive displacement at the distance x_a from a pinned span end per unit
+    force at x_b from the same end, for the semi-infinite tensioned beam
+    EI y_xxxx - T y_xx - m omega^2 y = delta (image of the infinite beam's Green function)::
+
+        H = [sin(kappa x_<) cos(kappa x_>) / kappa
+             - (exp(-beta (x_> - x_<)) - exp(-beta (x_> + x_<))) / (2 beta)] / (T + 2 EI kappa^2)
+
+    with kappa of :func:`wavenumber` and beta^2 = kappa^2 + T/EI (the evanescent bending
+    wave). The real part only: the imaginary part is the power radiated into the span, which
+    the balance itself accounts for. For kappa x << 1 and EI -> 0 it is x/T, the spring of
+    the segment between the end and the damper. Tested against the finite span's modal sum
+    without the resonant mode (model/residual_modes.py), within 0.5 % for the Aster 570
+    span at 1 m from the clamp, j <= 100."""
+    k = float(wavenumber(f, span))
+    beta = math.sqrt(k * k + span.T / span.EI)
+    lo, hi = min(x_a, x_b), max(x_a, x_b)
+    wave = math.sin(k * lo) * math.cos(k * hi) / k
+    bend = (math.exp(-beta * (hi - lo)) - math.exp(-beta * (hi + lo))) / (2.0 * beta)
+    return (wave - bend) / (span.T + 2.0 * span.EI * k * k)
+
+
+def _attachment_amplitudes(y_max, f: float, span: EbmSpan, dampers) -> np.ndarray:
+    """|W_p| [m] of each damper (rows) at each y_max (columns) with the compliant attachment:
+    (I + H diag(i omega Z)) W = y_max sin(kappa x) (module docstring), Z at the stroke of
+    the cubic spring by fixed-point iteration (50 at most, to 1e-12 relative)."""
+    omega = 2.0 * math.pi * f
+    k = float(wavenumber(f, span))
+    y = np.atleast_1d(np.asarray(y_max, dtype=float))
+    dist = [min(d.x_d, span.L - d.x_d) for d in dampers]
+    end = [d.x_d <= 0.5 * span.L for d in dampers]
+    n = len(dampers)
+    H = np.array([[attachment_receptance(f, span, dist[p], dist[q]) if end[p] == end[q]
+                   else 0.0 for q in range(n)] for p in range(n)])
+    free = np.outer([math.sin(k * x) for x in dist], y)  # (n, len y)
+    W = free.astype(complex)
+    for _ in range(50):
+        Z = np.array([damper_impedance(omega, d, damper_stroke(omega, d, np.abs(W[p]))
+                                       if d.K3 > 0 else None) * np.ones(y.size)
+                      for p, d in enumerate(dampers)])  # (n, len y)
+        new = np.empty_like(W)
+        for c in range(y.size):
+            new[:, c] = np.linalg.solve(np.eye(n) + H * (1j * omega * Z[:, c])[None, :],
+                                        free[:, c])
+        done = np.max(np.abs(new - W)) <= 1e-12 * max(np.max(np.abs(new)), 1e-300)
+        W = new
+        if done or not any(d.K3 > 0 for d in dampers):
+            break
+    return np.abs(W)
+
+
 def damper_power(y_max, f: float, span: EbmSpan, d: EbmDamper):
     """Pd = 1/2 Re Z |omega W|^2 [W], W = y_max |sin(kappa x_d)| (vectorised over y_max)."""
     omega = 2.0 * math.pi * f
@@ -196,24 +267,40 @@ class EbmResult:
         }
 
 
-def _powers(y, f, span, wind_law, damping, dampers):
+def _powers(y, f, span, wind_law, damping, dampers, attachment="free_wave"):
     """(wind, self-damping, dampers) power [W] of the span at amplitudes y [m]."""
     pw = span.L * wind_law.power_per_length(y, f, span.D)
     psd = span.L * np.asarray(damping.power_per_length(y, f, span.T), dtype=float)
     pd = np.zeros_like(np.asarray(y, dtype=float))
+    if attachment == "compliant" and dampers:
+        omega = 2.0 * math.pi * f
+        W = _attachment_amplitudes(y, f, span, dampers)
+        for p, d in enumerate(dampers):
+            stroke = damper_stroke(omega, d, W[p]) if d.K3 > 0 else None
+            pd = pd + (0.5 * np.real(damper_impedance(omega, d, stroke))
+                       * (omega * W[p]) ** 2).reshape(pd.shape)
+        return pw, psd, pd
     for d in dampers:
         pd = pd + damper_power(y, f, span, d)
     return pw, psd, pd
 
 
+def _check_attachment(attachment: str) -> None:
+    if attachment not in ATTACHMENTS:
+        raise ParameterError("ebm.attachment", f"unknown attachment {attachment!r}; valid: "
+                             + ", ".join(ATTACHMENTS))
+
+
 def balance_amplitude(f, span, wind_law, damping, dampers=(), y_over_d_search_max=2.0,
-                      grid_points=400) -> float:
+                      grid_points=400, attachment="free_wave") -> float:
     """y_max [m] of the first + to - sign change of the net input (nan: none up to the
     search bound). The grid is logarithmic in y/D from 1e-5; brentq refines."""
     y = span.D * np.geomspace(1e-5, y_over_d_search_max, grid_points)
 
+    _check_attachment(attachment)
+
     def net(yy):
-        pw, psd, pd = _powers(yy, f, span, wind_law, damping, dampers)
+        pw, psd, pd = _powers(yy, f, span, wind_law, damping, dampers, attachment)
         return pw - psd - pd
 
     g = net(y)
@@ -227,13 +314,16 @@ def balance_amplitude(f, span, wind_law, damping, dampers=(), y_over_d_search_ma
 
 def solve_ebm(frequencies, span: EbmSpan, wind_law: WindPowerLaw, damping: SelfDamping,
               dampers: tuple[EbmDamper, ...] = (), strouhal: float = 0.185,
-              y_over_d_search_max: float = 2.0) -> EbmResult:
-    """The energy balance at each frequency [Hz] (module docs)."""
+              y_over_d_search_max: float = 2.0, attachment: str = "free_wave") -> EbmResult:
+    """The energy balance at each frequency [Hz] (module docs; ``attachment``: one of
+    :data:`ATTACHMENTS`)."""
+    _check_attachment(attachment)
     f = np.atleast_1d(np.asarray(frequencies, dtype=float))
     if np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError("frequencies", "must be finite and > 0 Hz")
     y_max = np.array([balance_amplitude(fi, span, wind_law, damping, dampers,
-                                        y_over_d_search_max) for fi in f])
+                                        y_over_d_search_max, attachment=attachment)
+                      for fi in f])
     pw, psd, pd = (np.full_like(f, np.nan) for _ in range(3))
     statuses = []
     for i, (fi, yi) in enumerate(zip(f, y_max, strict=True)):
@@ -241,7 +331,8 @@ def solve_ebm(frequencies, span: EbmSpan, wind_law: WindPowerLaw, damping: SelfD
             statuses.append(EbmStatus.NO_BALANCE)
             continue
         pw[i], psd[i], pd[i] = (float(np.asarray(p).ravel()[0]) for p in
-                                _powers(np.array([yi]), fi, span, wind_law, damping, dampers))
+                                _powers(np.array([yi]), fi, span, wind_law, damping, dampers,
+                                        attachment))
         statuses.append(EbmStatus.OK if wind_law.in_range(yi / span.D)
                         else EbmStatus.OUTSIDE_LAW_RANGE)
     return EbmResult(
@@ -259,10 +350,12 @@ def solve_ebm(frequencies, span: EbmSpan, wind_law: WindPowerLaw, damping: SelfD
 
 
 __all__ = [
+    "ATTACHMENTS",
     "EbmDamper",
     "EbmResult",
     "EbmSpan",
     "EbmStatus",
+    "attachment_receptance",
     "balance_amplitude",
     "damper_impedance",
     "damper_power",

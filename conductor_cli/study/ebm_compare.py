@@ -50,15 +50,15 @@ def tuned_orbits(data: pd.DataFrame) -> list[TunedOrbit]:
     return out
 
 
-def ebm_at_frequency(study, frequency_hz: float) -> float:
+def ebm_at_frequency(study, frequency_hz: float, attachment: str | None = None) -> float:
     """EBM y_max [m] at ``frequency_hz`` with the study's ebm laws and dampers (nan: no
-    balance)."""
+    balance); ``attachment`` overrides the study's ``ebm.attachment``."""
     from conductor_cli.model.ebm import balance_amplitude
     from conductor_cli.study.ebm_report import run_ebm
 
     _, ctx = run_ebm(study, study.ebm_block)
     y = balance_amplitude(frequency_hz, ctx["span"], ctx["wind"], ctx["damping"],
-                          ctx["dampers"])
+                          ctx["dampers"], attachment=attachment or ctx["attachment"])
     return float(y) if math.isfinite(y) else float(np.nan)
 
 

@@ -9,6 +9,8 @@ study block (strictly validated, :func:`parse_ebm_block`)::
       damping_law: foti_martinelli # conductor_cli/model/self_damping.py, default foti_martinelli
       wind_speed: [0.5, 7.0]       # [m/s]; default continuation.wind_speed, else [0.5, 7.0]
       points: 61                   # frequencies, evenly spaced in wind speed (default 61)
+      attachment: free_wave        # or compliant: the damper's force moves its attachment
+                                   # (model/ebm.py; default free_wave, the usual EBM)
 
 Dampers: the study's physical ``conductor.dampers`` (a quantity not given physically comes
 from the model block's group, converted back to SI). Without ``conductor.dampers`` the span
@@ -19,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +32,7 @@ from conductor_cli.model.params import ParameterError
 from conductor_cli.model.self_damping import DEFAULT_SELF_DAMPING_LAW, law_for_conductor
 from conductor_cli.model.wind_power import DEFAULT_WIND_LAW, wind_power_law
 
-EBM_KEYS = ("wind_law", "damping_law", "wind_speed", "points")
+EBM_KEYS = ("wind_law", "damping_law", "wind_speed", "points", "attachment")
 #: default wind-speed range [m/s] when neither ebm.wind_speed nor continuation.wind_speed is
 #: given: the usual aeolian range (a project choice, docs/ebm.md)
 DEFAULT_WIND_SPEED = (0.5, 7.0)
@@ -43,6 +45,7 @@ class EbmSettings:
     damping_law: str = DEFAULT_SELF_DAMPING_LAW
     wind_speed: tuple[float, float] | None = None
     points: int = DEFAULT_POINTS
+    attachment: str = "free_wave"
 
 
 def parse_ebm_block(data: Any, prefix: str = "ebm") -> EbmSettings:
@@ -79,6 +82,13 @@ def parse_ebm_block(data: Any, prefix: str = "ebm") -> EbmSettings:
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 10000:
             raise ParameterError(f"{prefix}.points", f"must be an integer in 1..10000; got {n!r}")
         out["points"] = n
+    if "attachment" in data:
+        from conductor_cli.model.ebm import ATTACHMENTS
+
+        if data["attachment"] not in ATTACHMENTS:
+            raise ParameterError(f"{prefix}.attachment", f"unknown attachment "
+                                 f"{data['attachment']!r}; valid: " + ", ".join(ATTACHMENTS))
+        out["attachment"] = data["attachment"]
     return EbmSettings(**out)
 
 
@@ -107,11 +117,9 @@ def _dampers(study) -> tuple[EbmDamper, ...]:
 def _settings(study, raw_block: Any, wind_law: str | None, damping_law: str | None):
     settings = parse_ebm_block(raw_block)
     if wind_law is not None:
-        settings = EbmSettings(wind_power_law(wind_law, "--wind-law").name,
-                               settings.damping_law, settings.wind_speed, settings.points)
+        settings = replace(settings, wind_law=wind_power_law(wind_law, "--wind-law").name)
     if damping_law is not None:
-        settings = EbmSettings(settings.wind_law, damping_law, settings.wind_speed,
-                               settings.points)
+        settings = replace(settings, damping_law=damping_law)
     return settings
 
 
@@ -135,9 +143,10 @@ def run_ebm(study, raw_block: Any = None, *, wind_law: str | None = None,
     f = [st * vi / c.D for vi in v]
     span = EbmSpan(L=c.L, T=c.T, m=c.m, EI=c.EI, D=c.D)
     dampers = _dampers(study)
-    result = solve_ebm(f, span, wind, damping, dampers, strouhal=st)
+    result = solve_ebm(f, span, wind, damping, dampers, strouhal=st,
+                       attachment=settings.attachment)
     context = {"wind": wind, "damping": damping, "dampers": dampers, "span": span,
-               "strouhal": st}
+               "strouhal": st, "attachment": settings.attachment}
     return result, context
 
 
@@ -159,7 +168,8 @@ def summary_lines(study, result: EbmResult, context: Mapping[str, Any]) -> list[
         f"St = {context['strouhal']:g}",
         f"wind law: {result.wind_law} ({context['wind'].label}); self-damping law: "
         f"{result.damping_law}",
-        f"dampers: {len(context['dampers'])}" if context["dampers"]
+        f"dampers: {len(context['dampers'])} (attachment: {context.get('attachment', 'free_wave')})"
+        if context["dampers"]
         else "dampers: none (bare span; conductor.dampers not given)",
         f"{'V m/s':>7} {'f Hz':>8} {'y_max mm':>10} {'y/D':>7}  status",
     ]

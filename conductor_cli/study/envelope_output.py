@@ -223,11 +223,11 @@ def _ebm_on_grid(study, grid: np.ndarray) -> tuple[np.ndarray | None, str]:
         damping = law_for_conductor(env.ebm.damping_law, c, "ebm.damping_law")
         res = solve_ebm(st * grid / c.D, EbmSpan(L=c.L, T=c.T, m=c.m, EI=c.EI, D=c.D),
                         wind_power_law(env.ebm.wind_law), damping, _dampers(study),
-                        strouhal=st)
+                        strouhal=st, attachment=env.ebm.attachment)
     except Exception as err:  # noqa: BLE001 - a missing EBM input is reported, not fatal
         return None, f"no EBM column: {err}"
     return 1e3 * res.y_max, f"EBM: {env.ebm.wind_law} wind power, {env.ebm.damping_law} " \
-                            "self-damping, at f = St V/D"
+                            f"self-damping, {env.ebm.attachment} attachment, at f = St V/D"
 
 
 def write_envelope_outputs(ctx) -> None:
