@@ -56,13 +56,21 @@ def window_orbit():
 
 
 def embed(C_small: np.ndarray, small, model) -> np.ndarray:
-    """``small``'s orbit in ``model``'s states, sine modes matched by number (others and the
-    residual modes start at zero), dampers and wake as they are."""
+    """``small``'s orbit in ``model``'s states: sine modes matched by number, ``small``'s
+    residual modes expanded in the sine modes of ``model`` that they contain
+    (ResidualModes.sine_coefficients; ``model``'s own residual modes start at zero), dampers
+    and wake as they are."""
     C = np.zeros((model.n_states, C_small.shape[1]))
     index = {int(m): k for k, m in enumerate(model.mode_numbers)}
     for k, m in enumerate(small.mode_numbers):
         C[index[int(m)]] = C_small[k]
         C[model.d + index[int(m)]] = C_small[small.d + k]
+    if small.residual is not None:
+        ns = len(small.mode_numbers)
+        a = small.residual.sine_coefficients(model.mode_numbers)  # (r, N_model sines)
+        n_sines = len(model.mode_numbers)
+        C[:n_sines] += a.T @ C_small[ns:small.N]
+        C[model.d:model.d + n_sines] += a.T @ C_small[small.d + ns:small.d + small.N]
     for big, one in ((model.iv, small.iv), (model.iq, small.iq), (model.ivd, small.ivd),
                      (model.iqd, small.iqd)):
         C[big] = C_small[one]
@@ -102,6 +110,29 @@ def orbit_in_basis(start, basis, residual: bool) -> dict:
     return row
 
 
+def lock_in_damping(config: str, j: int, basis, residual: bool) -> tuple[float, float]:
+    """(frequency [Hz], damping ratio) of the linear mode near mode j of the conductor with
+    its dampers (no wind, no self-damping, no viscous mu): the eigenvalue of the rest
+    Jacobian nearest 2 pi f_j i, in ``basis`` with or without residual modes."""
+    import scipy.linalg as sl
+
+    from conductor_cli.model.equations import ConductorModel
+    from conductor_cli.study.schema import parse_study, read_yaml
+
+    path = ROOT / "configs" / f"{config}.yaml"
+    data, _ = read_yaml(path)
+    data["model"]["beam_modes"] = [j]
+    study = parse_study(data, file=path.name)
+    p = study.case().params.with_values(beam_modes=basis, lock_in_mode=j, residual_modes=residual,
+                                        f_L=0.0, F=0.0, self_damping=None, mu=0.0)
+    c = study.physical.conductor
+    lam = sl.eigvals(ConductorModel(p).jacobian(np.zeros(p.n_states), 1.0))
+    k = j * np.pi
+    target = 1j * k * np.sqrt(k * k + 2.0 * p.s**2)
+    near = lam[np.argmin(np.abs(lam - target))]
+    return float(near.imag / (2 * np.pi * c.time_scale)), float(-near.real / abs(near))
+
+
 def full_basis_limit() -> dict | None:
     """Richardson limit of the full basis without residual modes from its largest N's
     (bench/results/aster_convergence_point_huge.json: N = 1024, 1400, 2048), the order
@@ -137,7 +168,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--bases", nargs="*", default=list(BASES))
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "residual_modes.json"))
+    ap.add_argument("--linear", action="store_true",
+                    help="also the lock-in mode's linear damping ratio at 1 and 2 m/s (j = 27, "
+                         "54) in [j], [j] + residual and 1..N for N = 400, 1024, 2048")
     a = ap.parse_args()
+    linear = []
+    if a.linear:
+        for config, j in (("aster570_350m_damper", 27), ("aster570_350m_damper_2ms", 54)):
+            for basis, res in (([j], False), ([j], True), (400, False), (1024, False),
+                               (2048, False)):
+                f, zeta = lock_in_damping(config, j, basis, res)
+                linear.append({"config": config, "j": j, "basis": basis, "residual": res,
+                               "frequency_hz": f, "damping_ratio": zeta})
+                print(f"{config} j = {j}: {str(basis):>6s}{' + residual' if res else ''}: "
+                      f"{f:.6f} Hz, damping ratio {zeta:.4e}", flush=True)
     start = window_orbit()
     limit = full_basis_limit()
     if limit:
@@ -163,8 +207,8 @@ def main() -> None:
                   f"{'stable' if row['stable'] else 'unstable'}, CPU {row['cpu_s']:.1f} s"
                   + (f", residual f/f_r {np.round(ratios, 3).tolist()}" if ratios else ""),
                   flush=True)
-    Path(a.out).write_text(json.dumps({"full_basis_limit": limit, "rows": rows}, indent=1)
-                           + "\n")
+    Path(a.out).write_text(json.dumps({"full_basis_limit": limit, "rows": rows,
+                                       "linear": linear}, indent=1) + "\n")
     print(f"wrote {a.out}")
 
 

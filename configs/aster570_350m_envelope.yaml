@@ -7,9 +7,13 @@
 # Data and their sources:
 # * conductor: the catalogue's Aster 570 (conductor catalogue; docs/ebm.md section 5), with
 #   EI = EI_min (the all-wires-slipping stiffness, the one the stress formula uses).
-# * damper: ILLUSTRATIVE single-mass Stockbridge reduction (no source; the data of
-#   bench/mode_window.py): M_c = 0.8 kg, M_d = 1.7 kg, K = 15.1 kN/m (sqrt(K/M_d)/2pi = 15 Hz),
-#   C_d = 32 N s/m (damping ratio 0.1), no cubic stiffness.
+# * damper: the published "SDM" Stockbridge damper of RTE's pallas-dohl (MPL-2.0,
+#   examples/stockbridge_power.py at commit 67ea7c1), split exactly into its four modes, each
+#   one of the model's single-mass dampers at the same point (model/stockbridge_reduction.py;
+#   docs/engineering.md section 7, as configs/aster570_350m_damper.yaml).
+# * basis: each mode j alone with its residual modes (model.residual_modes: the other sine
+#   modes condensed at the damper; docs/model.md section 12): within 0.1 % of the converged
+#   full basis at j = 27 (bench/residual_modes.py), where a window without them is 16 % high.
 # * wake: the calibrated set of docs/model.md section 9 (fit of the wake oscillator's power to
 #   the CIGRE law): C_L0 = 0.3, G = 0.005365, F_D = -56.27, alpha_D = 1.0148, i.e.
 #   F = F_D / D = -1812.2 1/m and alpha = alpha_D / D = 32.68 1/m.
@@ -24,7 +28,10 @@ conductor:
   EI: 28.28
   tension_rts: 0.2
   dampers:
-    - {x_s: 1.0, M_c: 0.8, M_d: 1.7, K: 15100.0, K3: 0.0, C_d: 32.0}
+    - {x_s: 1.0, M_c: 0.968, M_d: 2.151, K: 2065.5, K3: 0.0, C_d: 5.127}
+    - {x_s: 1.0, M_c: 0.0, M_d: 1.805, K: 4525.3, K3: 0.0, C_d: 6.951}
+    - {x_s: 1.0, M_c: 0.0, M_d: 1.092, K: 10445.0, K3: 0.0, C_d: 8.213}
+    - {x_s: 1.0, M_c: 0.0, M_d: 0.9424, K: 23752.0, K3: 0.0, C_d: 11.51}
 wind:
   alpha: 32.68
   F: -1812.2
@@ -32,12 +39,13 @@ model:
   C_L0: 0.3
   G: 0.005365
   self_damping: noiseux
+  residual_modes: true
 ebm:
   wind_law: cigre
   damping_law: noiseux
 envelope:
   wind_speed: [1.0, 7.0]
-  mode_window: 3
+  mode_window: 1
   margin: 1.0
   grid_step: 0.002
   weibull: {k: 2.0, c: 3.5}

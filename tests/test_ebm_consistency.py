@@ -32,15 +32,9 @@ def _narrowed(tmp_path, name, speed):
     return load_study(path)
 
 
-@pytest.mark.parametrize("name, speed, measured, tuned", [
-    ("aster570_350m_damper", 1.0, 0.992, 0.976), ("aster570_350m_damper_2ms", 2.0, 1.045, 0.966)])
-def test_stable_lock_in_orbit_is_within_15_percent_of_the_ebm(tmp_path, name, speed, measured,
-                                                              tuned):
-    """Largest stable lock-in orbit at the wind speed against the EBM y_max at the same wind
-    speed: within the issue's 15 % (measured 20.58 / 20.75 mm at 1 m/s, 15.73 / 15.05 mm at
-    2 m/s); both balances are inside the CIGRE law's fitted range (y/D 0.67, 0.48). And the
-    stable orbit of the family at nu = omega_s/omega = 1 (the EBM's assumption f = St V/D)
-    against the EBM at its frequency (measured 20.30 / 20.79 mm, 14.41 / 14.91 mm)."""
+def _model_and_ebm(tmp_path, name, speed):
+    """(largest stable lock-in orbit at the wind speed [mm], its study, the stable lock-in
+    branches) of the narrowed study."""
     study = _narrowed(tmp_path, name, speed)
     case = study.case(0)
     families = compute_families(case)
@@ -51,21 +45,60 @@ def test_stable_lock_in_orbit_is_within_15_percent_of_the_ebm(tmp_path, name, sp
     ws = omega_s_from_speed(speed, c, study.physical.wind.strouhal)
     stable = [p for _, p in orbits_at(problem, locked, ws) if p.floquet.stable]
     assert stable
-    y_model = max(p.observables.displacement_max for p in stable) * c.r * 1e3
-    block = dict(study.ebm_block, wind_speed=[0.99 * speed, 1.01 * speed], points=3)
+    return max(p.observables.displacement_max for p in stable) * c.r * 1e3, study, locked
+
+
+def _ebm_mm(study, speed, attachment):
+    block = dict(study.ebm_block, wind_speed=[0.99 * speed, 1.01 * speed], points=3,
+                 attachment=attachment)
     ebm, _ = run_ebm(study, block)
-    y_ebm = 1e3 * float(ebm.y_max[1])
     assert ebm.wind_speed[1] == pytest.approx(speed, rel=1e-12)
-    assert ebm.status[1].value == "ok"
-    ratio = y_model / y_ebm
-    assert abs(ratio - 1.0) < 0.15
-    assert ratio == pytest.approx(measured, abs=0.01)
-    data = pd.concat([b.data for b in locked])
-    at_one = tuned_orbits(data)
+    return 1e3 * float(ebm.y_max[1]), ebm.status[1].value
+
+
+def test_stable_lock_in_orbit_at_1_m_s_is_within_15_percent_of_the_ebm(tmp_path):
+    """configs/aster570_350m_damper.yaml (one-mode window with residual modes: within 0.1 %
+    of the converged full basis, tests/test_residual_modes.py): the largest stable lock-in
+    orbit at 1 m/s against the EBM at 1 m/s, the usual free-wave EBM (measured 17.66 / 20.75
+    mm = 0.851) and the EBM with the compliant attachment (17.66 / 18.19 = 0.971); and the
+    stable orbit at nu = omega_s/omega = 1 (the EBM's assumption f = St V/D) against the EBM
+    at its frequency (17.42 / 20.78 = 0.838 free wave, 17.42 / 18.20 = 0.957 compliant)."""
+    y_model, study, locked = _model_and_ebm(tmp_path, "aster570_350m_damper", 1.0)
+    ratios = {}
+    for attachment, measured in (("free_wave", 0.851), ("compliant", 0.971)):
+        y_ebm, status = _ebm_mm(study, 1.0, attachment)
+        assert status == "ok"
+        ratios[attachment] = y_model / y_ebm
+        assert abs(ratios[attachment] - 1.0) < 0.15
+        assert ratios[attachment] == pytest.approx(measured, abs=0.01)
+    c = study.physical.conductor
+    at_one = tuned_orbits(pd.concat([b.data for b in locked]))
     assert len(at_one) == 1
     y_tuned = at_one[0].displacement_max * c.r
-    assert y_tuned / ebm_at_frequency(study, at_one[0].frequency_hz) == pytest.approx(
-        tuned, abs=0.01)
+    for attachment, measured in (("free_wave", 0.838), ("compliant", 0.957)):
+        ratio = y_tuned / ebm_at_frequency(study, at_one[0].frequency_hz, attachment)
+        assert ratio == pytest.approx(measured, abs=0.01)
+    assert abs(ratio - 1.0) < 0.05  # the compliant EBM at nu = 1
+
+
+def test_at_2_m_s_the_damper_bounces_on_its_span_end_segment(tmp_path):
+    """configs/aster570_350m_damper_2ms.yaml: at 12 Hz the damper's mass resonates on the
+    1 m segment between it and the clamp (T / x = 37 kN/m against about 7 kg: 11.6 Hz), so
+    its attachment moves far more than the free standing wave and the damper takes out about
+    twice the power (the lock-in mode's damping ratio with the damper is 5.28e-4 against
+    2.46e-4 in a bare window, tests/test_residual_modes.py). The nonlinear orbit (3.67 mm)
+    and the EBM with the compliant attachment (2.54 mm) both lie far below the free-wave EBM
+    (15.05 mm): the ratio is 0.244, outside 15 %, for a physical reason the free-wave EBM
+    does not hold (docs/engineering.md Sec. 7); model and compliant EBM are both at
+    y/D ~ 0.1, where the calibrated wake and the CIGRE law part (docs/model.md Sec. 9). (On
+    the narrowed range of this test the orbit is 3.56 mm.)"""
+    y_model, study, _ = _model_and_ebm(tmp_path, "aster570_350m_damper_2ms", 2.0)
+    free, _ = _ebm_mm(study, 2.0, "free_wave")
+    compliant, _ = _ebm_mm(study, 2.0, "compliant")
+    # the narrowed range's orbit at 2 m/s is 3.56 mm (the full study's 3.67 mm)
+    assert y_model / free == pytest.approx(0.24, abs=0.015)
+    assert y_model / compliant == pytest.approx(1.42, abs=0.05)
+    assert max(y_model, compliant) < 0.3 * free
 
 
 def test_tuned_orbits_interpolate_the_crossing_of_nu_1_on_stable_segments_only():

@@ -98,6 +98,8 @@ def test_shapes_are_their_sine_series(basis, positions, s):
         b = 2.0 * np.sin(i * np.pi * x) / np.where(omitted, K - w_r**2, 1.0)
         coef += np.outer(rm.position_weights[p], np.where(low, b, 0.0))
         coef += np.outer(rm.position_weights[m + p], np.where(up, b, 0.0))
+    np.testing.assert_allclose(rm.sine_coefficients(i[:2000]), coef[:, :2000], rtol=1e-12,
+                               atol=1e-15)
     series = np.sin(np.outer(xi, i * np.pi)) @ coef.T
     scale = np.abs(psi).max()
     np.testing.assert_allclose(psi, series, atol=1e-5 * scale)
@@ -214,3 +216,24 @@ def test_compliance_share_sees_the_residual_modes():
     # at a neighbouring mode's frequency the one-mode window is wrong, and says so
     assert damper_compliance_share(p, [float(np.sqrt(modal_stiffness(28, ASTER_S)))
                                        * 0.999]) < 0.95
+
+
+@pytest.mark.parametrize("config, j", [("aster570_350m_damper", 27),
+                                       ("aster570_350m_damper_2ms", 54)])
+def test_lock_in_mode_damping_of_a_window_with_residual_modes(config, j):
+    """The damping ratio the published damper gives the lock-in mode (linear, no wind): the
+    one-mode window with residual modes against the full basis 1..400 (bench/residual_modes.py
+    --linear goes to N = 2048: 2.133e-4 and 5.237e-4, converging towards the window's
+    2.137e-4 and 5.278e-4); without residual modes the window is 17 % and 53 % low."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    from residual_modes import lock_in_damping
+
+    _, ref = lock_in_damping(config, j, 400, False)
+    _, with_res = lock_in_damping(config, j, [j], True)
+    _, bare = lock_in_damping(config, j, [j], False)
+    assert abs(with_res / ref - 1) < 0.12  # measured 1.8 % (j = 27), 9.7 % (j = 54)
+    assert with_res > ref  # the full basis approaches it from below (N = 400, 1024, 2048)
+    assert bare / ref - 1 < -0.15

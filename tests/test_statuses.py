@@ -77,8 +77,11 @@ def test_edge_modes_and_basis_check_of_a_window():
     C[4, 1] = 0.03   # mode 29 (upper edge)
     C[0, 2] = 0.01   # mode 25 (lower edge)
 
+    k = 27 * np.pi
+    omega_27 = k * np.sqrt(k * k + 2 * window.s**2)
+
     class P:  # the only thing basis_check reads of an orbit
-        z = problem.hb.join(C, 1.0)
+        z = problem.hb.join(C, omega_27)
 
     class B:
         points = [P()]
@@ -87,6 +90,25 @@ def test_edge_modes_and_basis_check_of_a_window():
     assert abs(out["harmonic_ratio"] - 2e-3) < 1e-15
     assert abs(out["edge_mode_ratio"] - 0.03 / 1.002) < 1e-12
     assert out["edge_modes"] == [25, 29]
+    lo, hi = out["own_band"]
+    assert lo < omega_27 < hi and out["beyond_own_band"] == 0
+    # the same orbit at mode 28's frequency is beyond the band: counted, not edge-checked
+    k = 28 * np.pi
+
+    class Far:
+        z = problem.hb.join(C, k * np.sqrt(k * k + 2 * window.s**2))
+
+    class B2:
+        points = [Far()]
+
+    out = basis_check(problem, [B2()])
+    assert out["beyond_own_band"] == 1 and out["edge_mode_ratio"] == 0.0
+    reasons = [r for _, r in honest_checks(_frame([True], ["lock-in"], [0.3]),
+                                           {"basis": out}, ENG)]
+    assert any("own band" in r for r in reasons)
+    envelope = [r for _, r in honest_checks(_frame([True], ["lock-in"], [0.3]), {"basis": out},
+                                            dict(ENG, own_band_only=True))]
+    assert len(envelope) == len(reasons) - 1 and not any("own band" in r for r in envelope)
 
 
 def test_default_wake_is_the_calibrate_fit():

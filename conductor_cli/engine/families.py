@@ -224,6 +224,24 @@ def edge_modes(params: ModelParams) -> tuple[int, ...]:
     return tuple(k for k in (0, len(modes) - 1) if k != params.lock_in_index)
 
 
+def own_band(params: ModelParams) -> tuple[float, float] | None:
+    """The lock-in mode's own frequency band for a mode window (None for the full basis
+    1..N): from the midpoint to the lower neighbour's bare frequency to the midpoint to the
+    upper one's, (Omega_{j-1} + Omega_j)/2 .. (Omega_j + Omega_{j+1})/2 with Omega_i =
+    sqrt(K_i) (Omega_0 = 0). An orbit of a window outside it vibrates nearer a neighbouring
+    mode's frequency than mode j's: that neighbour, resonant there, is a lock-in mode of its
+    own (its own job in an envelope), and a window around j does not represent it."""
+    modes = params.mode_numbers
+    if modes == tuple(range(1, len(modes) + 1)):
+        return None
+    j = params.lock_in_mode
+    def om(i: int) -> float:
+        k = i * math.pi
+        return k * math.sqrt(k * k + 2.0 * params.s**2) if i > 0 else 0.0
+
+    return 0.5 * (om(j - 1) + om(j)), 0.5 * (om(j) + om(j + 1))
+
+
 def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> dict[str, Any]:
     """How much of each traced orbit sits at the truncation of the discretisation:
 
@@ -232,33 +250,48 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
     edge_mode_ratio  max over orbits and edge modes (:func:`edge_modes`) of
                      sum_k |C_edge,k| / sum_k |C_j,k| over the harmonics k >= 1 (each sum an
                      upper bound of max_theta |w|; None when there is no edge: a one-mode
-                     window or the full basis)
+                     window or the full basis, or with residual modes, which hold the
+                     modes beyond the window)
     damper_compliance_share  :func:`damper_compliance_share` over the frequency band of the
                      stable orbits (all orbits when no stability is known)
+    own_band         a window's :func:`own_band` (nondimensional omega; None: full basis)
+    beyond_own_band  the stable orbits of a window outside its own band (their count): the
+                     edge and compliance checks above are over the orbits inside it
 
     A large ratio means the truncated harmonics or the modes beyond the window would carry
     a comparable share: the basis is not converged for that orbit."""
     hb, params = problem.hb, problem.model.params
     j, H = params.lock_in_index, hb.harmonics
-    edges = edge_modes(params)
+    # with residual modes the modes beyond the window are in the basis (condensed at the
+    # dampers, exact at the reference frequency): the compliance share measures them, the
+    # edge-mode proxy does not apply
+    edges = () if params.residual_modes else edge_modes(params)
+    band = own_band(params)
     harmonic = 0.0
     edge = 0.0 if edges else None
     omegas = []
+    beyond = 0
     for b in branches:
         for p in b.points:
             C, omega = hb.split(p.z)
             obs, fl = getattr(p, "observables", None), getattr(p, "floquet", None)
+            inside = band is None or band[0] <= omega <= band[1]
             if (obs is None or obs.amplitude > 0) and (fl is None or fl.stable):
-                omegas.append(float(omega))  # the stable orbits: the answer a job gives
+                if inside:
+                    omegas.append(float(omega))  # the stable orbits: the answer a job gives
+                else:
+                    beyond += 1
             first = math.hypot(C[j, 1], C[j, 2])
             if first <= 0:
                 continue
             harmonic = max(harmonic, math.hypot(C[j, 2 * H - 1], C[j, 2 * H]) / first)
-            if edges:
+            if edges and inside:
                 sizes = np.abs(C[list(edges) + [j], 1:]).sum(axis=1)  # bounds of max |w|
                 edge = max(edge, float(sizes[:-1].max() / sizes[-1]))
     return {"harmonic_ratio": harmonic, "edge_mode_ratio": edge,
             "edge_modes": [params.mode_numbers[k] for k in edges],
+            "own_band": list(band) if band is not None else None,
+            "beyond_own_band": beyond if band is not None else None,
             "damper_compliance_share": damper_compliance_share(
                 params, np.linspace(min(omegas), max(omegas), 5) if omegas else None)}
 

@@ -105,6 +105,25 @@ class ResidualModes:
     def count(self) -> int:
         return len(self.stiffness)
 
+    def sine_coefficients(self, modes) -> np.ndarray:
+        """a[r, k]: the coefficient of sin(i_k pi xi) in psi_r for the sine-mode numbers
+        ``modes`` (0 for the basis's own modes), shape (r, len(modes)): b_p's coefficient
+        2 S_pi / (K_i - omega_r^2) in its group, weighted by position_weights."""
+        i = np.asarray(modes, dtype=int)
+        K = modal_stiffness(i, self.s)
+        w2 = self.omega_r**2
+        omitted = ~np.isin(i, np.asarray(self.mode_numbers))
+        low = omitted & (_real(K) < _real(w2))
+        up = omitted & ~low
+        m = len(self.positions)
+        den = np.where(omitted, K - w2, 1.0)
+        out = np.zeros((self.count, i.size), dtype=np.result_type(self.position_weights, K))
+        for p, x in enumerate(self.positions):
+            b = 2.0 * np.sin(i * np.pi * x) / den
+            out += np.outer(self.position_weights[p], np.where(low, b, 0.0))
+            out += np.outer(self.position_weights[m + p], np.where(up, b, 0.0))
+        return out
+
     def shapes(self, xi) -> np.ndarray:
         """psi_r(xi), shape (len(xi), r), from the position functions of the two groups:
         b_p(xi) = G_0(xi, xi_p) - sum_{basis} 2 S_pi sin(i pi xi)/K_i + sum_{i in C,

@@ -71,6 +71,12 @@ def honest_checks(data: pd.DataFrame, families: Mapping[str, Any] | None,
         out.append(("basis_unconverged", f"edge mode(s) {basis.get('edge_modes')} of the "
                     f"window carry {edge:.2g} of the lock-in mode (> {EDGE_MODE_RATIO_MAX:g}):"
                     " widen the mode window"))
+    beyond = basis.get("beyond_own_band")
+    if beyond and not (engineering or {}).get("own_band_only"):
+        out.append(("basis_unconverged", f"{beyond} stable orbit(s) of the mode window vibrate "
+                    "nearer a neighbouring mode's frequency than the lock-in mode's (outside "
+                    "its own band): the window does not represent them (widen it, or use "
+                    "conductor envelope, which takes each mode in its own band)"))
     share = basis.get("damper_compliance_share")
     if share is not None and share < DAMPER_COMPLIANCE_SHARE_MIN:
         out.append(("basis_unconverged", f"the mode basis holds {share:.1%} of the "
