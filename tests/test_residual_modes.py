@@ -16,6 +16,8 @@ the damper points.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -106,7 +108,7 @@ def test_shapes_are_their_sine_series(basis, positions, s):
     # unit mass, and the values at the dampers
     np.testing.assert_allclose((coef**2).sum(axis=1), 1.0, rtol=1e-6)
     np.testing.assert_allclose(psi[4:], rm.at_dampers, rtol=1e-9, atol=1e-9 * scale)
-    assert SHAPE_TERMS >= 4096
+    assert SHAPE_TERMS >= 1024
 
 
 def _residual_params(**extra):
@@ -237,3 +239,31 @@ def test_lock_in_mode_damping_of_a_window_with_residual_modes(config, j):
     assert abs(with_res / ref - 1) < 0.12  # measured 1.8 % (j = 27), 9.7 % (j = 54)
     assert with_res > ref  # the full basis approaches it from below (N = 400, 1024, 2048)
     assert bare / ref - 1 < -0.15
+
+
+def test_damper_attachment_error_and_dynamic_stiffness():
+    """families.damper_attachment_error on the shipped Aster 570 studies: the published damper
+    in a one-mode window misses 11 % of its point's motion at f_27 (the amplitude is 16 %
+    high), with residual modes < 1 % over the mode's own band; the bare study's negligible
+    damper gives ~0. And D(omega) of one damper against a direct solve of the model's damper
+    rows (alpha_2 v'' = k (y - v) + c (y' - v'), force alpha_1 y'' + k (y - v) + c (y' - v'))."""
+    from conductor_cli.engine.families import (
+        damper_attachment_error,
+        damper_dynamic_stiffness,
+        own_band,
+    )
+    from conductor_cli.study.schema import load_study
+
+    root = Path(__file__).resolve().parents[1] / "configs"
+    p = load_study(root / "aster570_350m_damper.yaml").case().params
+    w = float(np.sqrt(modal_stiffness(27, p.s)))
+    assert damper_attachment_error(p.with_values(residual_modes=False), [w]) > 0.1
+    lo, hi = own_band(p)
+    assert damper_attachment_error(p, np.linspace(lo, hi, 9)) < 0.01
+    bare = load_study(root / "aster570_350m.yaml").case().params
+    assert damper_attachment_error(bare.with_values(residual_modes=False), [w]) < 1e-6
+    d = p.dampers[0]
+    om = 0.9 * w
+    v = (d.k + 1j * om * d.c_d) / (d.k + 1j * om * d.c_d - d.alpha_2 * om**2)  # per unit y
+    force = -d.alpha_1 * om**2 + (d.k + 1j * om * d.c_d) * (1 - v)
+    assert damper_dynamic_stiffness(d, om) == pytest.approx(force, rel=1e-12)

@@ -141,11 +141,11 @@ def test_damper_compliance_share_against_the_string_green_function():
                                                            rel=1e-3)
 
 
-def test_a_basis_without_the_damper_compliance_is_unconverged():
+def test_a_basis_missing_the_damper_attachment_compliance_is_unconverged():
     ok = _frame([True], ["lock-in"], [0.3])
-    thin = {"basis": dict(GOOD_BASIS["basis"], damper_compliance_share=0.4)}
+    thin = {"basis": dict(GOOD_BASIS["basis"], damper_attachment_error=0.11)}
     checks = honest_checks(ok, thin, ENG)
     assert [s for s, _ in checks] == ["basis_unconverged"]
-    assert "40.0% of the compliance" in checks[0][1]
-    full = {"basis": dict(GOOD_BASIS["basis"], damper_compliance_share=0.99)}
+    assert "11.0% of its motion" in checks[0][1]
+    full = {"basis": dict(GOOD_BASIS["basis"], damper_attachment_error=0.004)}
     assert honest_checks(ok, full, ENG) == []

@@ -288,12 +288,13 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
             if edges and inside:
                 sizes = np.abs(C[list(edges) + [j], 1:]).sum(axis=1)  # bounds of max |w|
                 edge = max(edge, float(sizes[:-1].max() / sizes[-1]))
+    band_omegas = np.linspace(min(omegas), max(omegas), 5) if omegas else None
     return {"harmonic_ratio": harmonic, "edge_mode_ratio": edge,
             "edge_modes": [params.mode_numbers[k] for k in edges],
             "own_band": list(band) if band is not None else None,
             "beyond_own_band": beyond if band is not None else None,
-            "damper_compliance_share": damper_compliance_share(
-                params, np.linspace(min(omegas), max(omegas), 5) if omegas else None)}
+            "damper_compliance_share": damper_compliance_share(params, band_omegas),
+            "damper_attachment_error": damper_attachment_error(params, band_omegas)}
 
 
 def damper_compliance_share(params: ModelParams, omegas=None) -> float | None:
@@ -338,6 +339,53 @@ def damper_compliance_share(params: ModelParams, omegas=None) -> float | None:
         if total > 0.0:
             shares.append(1.0 - float(np.max(np.abs(omitted))) / total)
     return min(shares) if shares else None
+
+
+def damper_dynamic_stiffness(damper, omega: float) -> complex:
+    """D(omega): the force it takes to move a damper of the model, per unit displacement of its
+    point at frequency omega (F = D y, the conductor receiving -F; nondimensional, the
+    model's normalisation): in-span mass alpha_1 and the suspended mass alpha_2 on
+    k + i omega c_d (the cubic spring left out, as in the linearisation)::
+
+        D = -alpha_1 omega^2 - alpha_2 omega^2 (k + i omega c) / (k + i omega c - alpha_2 omega^2)
+    """
+    kc = damper.k + 1j * omega * damper.c_d
+    return (-damper.alpha_1 * omega**2
+            - damper.alpha_2 * omega**2 * kc / (kc - damper.alpha_2 * omega**2))
+
+
+def damper_attachment_error(params: ModelParams, omegas) -> float | None:
+    """max over the damper positions and the frequencies ``omegas`` of |D_p(omega) dR_p(omega)|:
+    the relative error of a damper point's motion from the compliance the basis misses,
+    dR_p = R_C,p - R_psi,p (:func:`damper_compliance_share`'s terms; the basis moves the point
+    by y = y_free / (1 + D R), so a missing dR changes it by about D dR), D_p the summed
+    dynamic stiffness of the dampers at that point (:func:`damper_dynamic_stiffness`). A
+    negligible damper gives ~0 whatever the basis; the published damper at 1 m of the
+    Aster 570 span in a one-mode window without residual modes gives 0.3 at 1 m/s. None
+    without dampers or frequencies."""
+    from conductor_cli.model.residual_modes import omitted_compliance, residual_modes_of
+
+    omegas = np.atleast_1d(np.asarray(omegas if omegas is not None else [], dtype=float))
+    if not params.dampers or omegas.size == 0:
+        return None
+    res = residual_modes_of(params) if params.residual_modes else None
+    worst = 0.0
+    done: list[float] = []
+    for p, d in enumerate(params.dampers):
+        if any(abs(d.xi_s - x) <= 1e-12 for x in done):
+            continue
+        done.append(d.xi_s)
+        if not 0.0 < d.xi_s < 1.0:
+            continue
+        _, omitted = omitted_compliance(params.mode_numbers, params.s, d.xi_s, omegas)
+        if res is not None:
+            phi = res.at_dampers[p]
+            omitted = omitted - (2.0 * phi**2 / (res.stiffness[None, :]
+                                                 - omegas[:, None] ** 2)).sum(axis=1)
+        D = np.array([sum(damper_dynamic_stiffness(q, w) for q in params.dampers
+                          if abs(q.xi_s - d.xi_s) <= 1e-12) for w in omegas])
+        worst = max(worst, float(np.max(np.abs(D * omitted))))
+    return worst
 
 
 # -- orbits on traced branches ---------------------------------------------------------------

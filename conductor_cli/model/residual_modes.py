@@ -39,8 +39,9 @@ import numpy as np
 
 #: sine modes summed for the mass and stretching sums and R's dynamic correction
 RESIDUAL_TERMS_MIN = 100_000
-#: sine modes summed for the shapes psi_r(xi) (the static part is in closed form)
-SHAPE_TERMS = 4096
+#: sine modes summed for the shapes psi_r(xi) (the static part is in closed form; 1024
+#: terms are within 2.4e-6 of 4096 on the Aster 570 studies, relative to the largest value)
+SHAPE_TERMS = 1024
 
 
 def _real(x):

@@ -9,11 +9,15 @@ basis_unconverged   the discretisation is at its truncation on some orbit: the l
                     harmonic of w_j exceeds HARMONIC_RATIO_MAX of its first, or a mode at
                     the edge of a mode window exceeds EDGE_MODE_RATIO_MAX of the lock-in mode
                     (engine.families.basis_check; a one-mode window and the full basis have
-                    no edge mode and are checked in harmonics only), or the basis holds less
-                    than DAMPER_COMPLIANCE_SHARE_MIN of the compliance at a damper point
-                    over the orbits' frequencies (families.damper_compliance_share: the
-                    omitted modes that a damper near a clamp deflects; residual modes,
-                    ``model.residual_modes``, hold them)
+                    no edge mode and are checked in harmonics only; with residual modes the
+                    modes beyond are in the basis), or the compliance the basis misses at a
+                    damper point moves it by more than DAMPER_ATTACHMENT_ERROR_MAX of its
+                    motion at the stable orbits' frequencies
+                    (families.damper_attachment_error: the omitted modes that a damper near
+                    a clamp deflects; residual modes, ``model.residual_modes``, hold them),
+                    or a window has stable orbits beyond the lock-in mode's own band
+                    (families.own_band; not counted in an envelope, which takes each mode in
+                    its own band)
 outside_law_range   a stable orbit's antinode amplitude y/D exceeds the range where the laws
                     the model uses are fitted: 0.8 for the calibrated wake (its fit range,
                     docs/model.md Sec. 9), 1.0 otherwise (the wind power laws of
@@ -36,9 +40,10 @@ HONEST_STATUSES = ("no_stable_orbit", "lock_in_not_found", "basis_unconverged",
 NOT_OK_STATUSES = ("incomplete", *HONEST_STATUSES)
 HARMONIC_RATIO_MAX = 1e-3
 EDGE_MODE_RATIO_MAX = 1e-2
-# Aster 570, damper at 1 m: about 0.8 % amplitude error at this share (between 2.7 % at
-# 0.83 and 0.26 % at 0.98, docs/performance.md Sec. 6)
-DAMPER_COMPLIANCE_SHARE_MIN = 0.95
+# a chosen threshold: 5 % of the damper point's motion is about 10 % of the damper's power
+# (the Aster 570 one-mode window without residual modes: 11 % at 1 m/s, amplitude 16 % high;
+# with them below 0.7 % over the mode's own band, amplitude within 0.1 %)
+DAMPER_ATTACHMENT_ERROR_MAX = 0.05
 Y_OVER_D_LAW_MAX = 1.0  # without a narrower fit range of the wake
 
 
@@ -77,12 +82,12 @@ def honest_checks(data: pd.DataFrame, families: Mapping[str, Any] | None,
                     "nearer a neighbouring mode's frequency than the lock-in mode's (outside "
                     "its own band): the window does not represent them (widen it, or use "
                     "conductor envelope, which takes each mode in its own band)"))
-    share = basis.get("damper_compliance_share")
-    if share is not None and share < DAMPER_COMPLIANCE_SHARE_MIN:
-        out.append(("basis_unconverged", f"the mode basis holds {share:.1%} of the "
-                    f"compliance at a damper point (< {DAMPER_COMPLIANCE_SHARE_MIN:.0%}): the "
-                    "omitted modes that the damper deflects are missing (model.residual_modes:"
-                    " true adds them; docs/model.md Sec. 12)"))
+    error = basis.get("damper_attachment_error")
+    if error is not None and error > DAMPER_ATTACHMENT_ERROR_MAX:
+        out.append(("basis_unconverged", f"the mode basis misses compliance at a damper point "
+                    f"that moves it by {error:.1%} of its motion (> "
+                    f"{DAMPER_ATTACHMENT_ERROR_MAX:.0%}) at the stable orbits' frequencies: "
+                    "model.residual_modes: true adds the omitted modes (docs/model.md Sec. 12)"))
     limit = float(engineering.get("law_y_over_d_max", Y_OVER_D_LAW_MAX))
     if len(stable) and "y_over_D" in stable:
         worst = float(pd.to_numeric(stable["y_over_D"]).max())
