@@ -1,7 +1,8 @@
 """Convergence in the number of beam modes N of the Aster 570 case (issue 13): the shipped
 study configs/aster570_350m_damper.yaml (350 m, T = 20 % RTS, one damper at 1 m, the
 calibrated wake, the Kraus self-damping law) at the lock-in mode j = 27, with the full basis
-1..N instead of its one-mode window, and with windows of 1, 3, 5, 9 modes centred on j.
+1..N instead of its one-mode window, and with windows of 1, 3, 5, 9 modes centred on j;
+``--residual on`` adds the residual modes (docs/model.md Sec. 12) to every basis.
 
     nice .venv/bin/python bench/aster_convergence.py                 # N = 27 ... 200
     nice .venv/bin/python bench/aster_convergence.py --modes 27 32 40 --windows 1 3
@@ -44,6 +45,9 @@ def cpu_seconds() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
+RESIDUAL = {"value": False}  # --residual on|off: model.residual_modes of every basis
+
+
 def study_for(basis, speeds=None):
     """The shipped study with the beam basis replaced (an int N: 1..N; a list: a window) and
     optionally the wind-speed range (low, high) in m/s."""
@@ -51,6 +55,7 @@ def study_for(basis, speeds=None):
 
     data, _ = read_yaml(CONFIG)
     data["model"]["beam_modes"] = basis
+    data["model"]["residual_modes"] = RESIDUAL["value"]
     if speeds is not None:
         data["continuation"]["wind_speed"] = list(speeds)
     return parse_study(data, file=str(CONFIG.name))
@@ -177,9 +182,13 @@ def main() -> None:
                     help="wind-speed range (m/s); the study's is 0.95 1.05, the folds lie "
                     "near 1.02 and 1.036")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "aster_convergence.json"))
+    ap.add_argument("--residual", choices=("on", "off"), default="off",
+                    help="residual modes (model.residual_modes) in every basis; the shipped "
+                    "study has them on, the earlier results of this bench are without")
     ap.add_argument("--summary-only", action="store_true",
                     help="print the table and the summary of the results file, compute nothing")
     args = ap.parse_args()
+    RESIDUAL["value"] = args.residual == "on"
     if args.summary_only:
         saved = json.loads(Path(args.out).read_text())
         for r in saved["windows"] + saved["full"]:

@@ -120,7 +120,8 @@ def test_with_values_round_trips_through_value_for_every_key():
            "gamma": 0.5, "s": 50.0, "mu": 0.1, "f_L": 100.0, "alpha": 0.1, "F": -1.0,
            "G": 0.2, "C_L0": 0.25, "lambda": 0.5, "beam_modes": 4, "lock_in_mode": 2,
            "time_scale": 10.0, "lift_reference_omega_s": 350.0,
-           "self_damping": SelfDampingTerm(coefficient=1.0, exponent_y=2.5, exponent_f=5.0)}
+           "self_damping": SelfDampingTerm(coefficient=1.0, exponent_y=2.5, exponent_f=5.0),
+           "residual_modes": True}
     assert set(new) == set(DAMPER_KEYS + GLOBAL_KEYS)
     for key, value in new.items():
         changed = base.with_values({key: value})

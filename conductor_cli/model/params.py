@@ -532,7 +532,9 @@ def key_table() -> list[tuple[str, str, str, str, str]]:
     for group, cls in (("per damper", Damper), ("model", ModelParams)):
         for key, (name, spec) in specs(cls).items():
             default = next(f.default for f in fields(cls) if f.name == name)
-            rows.append((key, "null" if default is None else f"{default:g}", spec.allowed(),
+            text = ("null" if default is None else str(default).lower()
+                    if isinstance(default, bool) else f"{default:g}")
+            rows.append((key, text, spec.allowed(),
                          spec.unit, f"{spec.doc} ({group})"))
     return rows
 
