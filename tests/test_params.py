@@ -165,6 +165,8 @@ def test_every_key_refuses_non_numbers_with_structured_fields(value):
     for key in DAMPER_KEYS + GLOBAL_KEYS:
         if key in ("lift_reference_omega_s", "self_damping") and value is None:
             continue  # null is allowed: the fixed-lift law, no self-damping term
+        if key == "residual_modes" and value is True:
+            continue  # a yes/no key: true is one of its two values
         with pytest.raises(ParameterError) as err:
             ModelParams().with_values({key: value})
         assert err.value.field == key and err.value.allowed
