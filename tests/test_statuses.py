@@ -92,7 +92,7 @@ def test_edge_modes_and_basis_check_of_a_window():
     assert out["edge_modes"] == [25, 29]
     lo, hi = out["own_band"]
     assert lo < omega_27 < hi and out["beyond_own_band"] == 0
-    # the same orbit at mode 28's frequency is beyond the band: counted, not edge-checked
+    # the same orbit at mode 28's frequency is beyond the band: counted (for information)
     k = 28 * np.pi
 
     class Far:
@@ -102,13 +102,8 @@ def test_edge_modes_and_basis_check_of_a_window():
         points = [Far()]
 
     out = basis_check(problem, [B2()])
-    assert out["beyond_own_band"] == 1 and out["edge_mode_ratio"] == 0.0
-    reasons = [r for _, r in honest_checks(_frame([True], ["lock-in"], [0.3]),
-                                           {"basis": out}, ENG)]
-    assert any("own band" in r for r in reasons)
-    envelope = [r for _, r in honest_checks(_frame([True], ["lock-in"], [0.3]), {"basis": out},
-                                            dict(ENG, own_band_only=True))]
-    assert len(envelope) == len(reasons) - 1 and not any("own band" in r for r in envelope)
+    assert out["beyond_own_band"] == 1
+    assert abs(out["edge_mode_ratio"] - 0.03 / 1.002) < 1e-12
 
 
 def test_default_wake_is_the_calibrate_fit():

@@ -226,20 +226,29 @@ def edge_modes(params: ModelParams) -> tuple[int, ...]:
 
 def own_band(params: ModelParams) -> tuple[float, float] | None:
     """The lock-in mode's own frequency band for a mode window (None for the full basis
-    1..N): from the midpoint to the lower neighbour's bare frequency to the midpoint to the
-    upper one's, (Omega_{j-1} + Omega_j)/2 .. (Omega_j + Omega_{j+1})/2 with Omega_i =
-    sqrt(K_i) (Omega_0 = 0). An orbit of a window outside it vibrates nearer a neighbouring
+    1..N): half the bare spacing to each neighbour around the lock-in mode's natural frequency
+    with the dampers (:func:`lock_in_natural_frequency` of the window, with its residual
+    modes when it has them),
+
+        omega_n,j - (Omega_j - Omega_{j-1})/2  ..  omega_n,j + (Omega_{j+1} - Omega_j)/2,
+
+    Omega_i = i pi sqrt((i pi)^2 + 2 s^2) (Omega_0 = 0; the neighbours are taken as shifted by
+    the dampers as much as j). An orbit of a window outside it vibrates nearer a neighbouring
     mode's frequency than mode j's: that neighbour, resonant there, is a lock-in mode of its
-    own (its own job in an envelope), and a window around j does not represent it."""
+    own (its own job in an envelope), and a window around j does not represent it. (The
+    published damper at 1 m lowers the Aster 570 lock-in frequencies by 0.46 % at j = 100,
+    about half the spacing there.)"""
     modes = params.mode_numbers
     if modes == tuple(range(1, len(modes) + 1)):
         return None
     j = params.lock_in_mode
+
     def om(i: int) -> float:
         k = i * math.pi
         return k * math.sqrt(k * k + 2.0 * params.s**2) if i > 0 else 0.0
 
-    return 0.5 * (om(j - 1) + om(j)), 0.5 * (om(j) + om(j + 1))
+    centre = lock_in_natural_frequency(params)
+    return centre - 0.5 * (om(j) - om(j - 1)), centre + 0.5 * (om(j + 1) - om(j))
 
 
 def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> dict[str, Any]:
@@ -255,8 +264,10 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
     damper_compliance_share  :func:`damper_compliance_share` over the frequency band of the
                      stable orbits (all orbits when no stability is known)
     own_band         a window's :func:`own_band` (nondimensional omega; None: full basis)
-    beyond_own_band  the stable orbits of a window outside its own band (their count): the
-                     edge and compliance checks above are over the orbits inside it
+    beyond_own_band  how many stable orbits of a window lie outside its own band (for
+                     information: the lock-in orbits of a strongly locked wake sit a few
+                     spacings above the linear frequency, where the attachment error above
+                     measures what the window misses)
 
     A large ratio means the truncated harmonics or the modes beyond the window would carry
     a comparable share: the basis is not converged for that orbit."""
@@ -277,15 +288,13 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
             obs, fl = getattr(p, "observables", None), getattr(p, "floquet", None)
             inside = band is None or band[0] <= omega <= band[1]
             if (obs is None or obs.amplitude > 0) and (fl is None or fl.stable):
-                if inside:
-                    omegas.append(float(omega))  # the stable orbits: the answer a job gives
-                else:
-                    beyond += 1
+                omegas.append(float(omega))  # the stable orbits: the answer a job gives
+                beyond += not inside
             first = math.hypot(C[j, 1], C[j, 2])
             if first <= 0:
                 continue
             harmonic = max(harmonic, math.hypot(C[j, 2 * H - 1], C[j, 2 * H]) / first)
-            if edges and inside:
+            if edges:
                 sizes = np.abs(C[list(edges) + [j], 1:]).sum(axis=1)  # bounds of max |w|
                 edge = max(edge, float(sizes[:-1].max() / sizes[-1]))
     band_omegas = np.linspace(min(omegas), max(omegas), 5) if omegas else None
@@ -294,7 +303,8 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
             "own_band": list(band) if band is not None else None,
             "beyond_own_band": beyond if band is not None else None,
             "damper_compliance_share": damper_compliance_share(params, band_omegas),
-            "damper_attachment_error": damper_attachment_error(params, band_omegas)}
+            "damper_attachment_error": damper_attachment_error(params, band_omegas),
+            "residual_modes": bool(params.residual_modes)}
 
 
 def damper_compliance_share(params: ModelParams, omegas=None) -> float | None:

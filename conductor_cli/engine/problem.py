@@ -509,12 +509,42 @@ def _span_grid(model):
 def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
                      model) -> float:
     """Maximum over xi in [lo, hi] of the span displacement's time maximum, by six nested
-    33-point grids (vectorised; final bracket ~1e-10 of the span)."""
+    33-point grids (vectorised; final bracket ~1e-10 of the span). Residual modes
+    (model/residual_modes.py) enter through their Chebyshev interpolant on 17 nodes over the
+    bracket (within 1e-9 of their largest value on the Aster 570 envelope, j = 27..190),
+    unless a damper point, where they have a kink, lies in it."""
+    shapes = _bracket_shapes(model, lo, hi)
     for _ in range(6):
         xi = np.linspace(lo, hi, 33)
-        vals = trig_max_abs(model.basis_shapes(xi) @ Cw, H)
+        vals = trig_max_abs(shapes(xi) @ Cw, H)
         k = int(np.argmax(vals))
         best = max(best, float(vals[k]))
         h = xi[1] - xi[0]
         lo, hi = xi[k] - h, xi[k] + h
     return best
+
+
+CHEBYSHEV_NODES = 17
+
+
+def _bracket_shapes(model, lo: float, hi: float):
+    """xi -> the basis functions at xi for xi in (about) [lo, hi] (see _refine_span_max)."""
+    res = getattr(model, "residual", None)
+    pad = (hi - lo) / 16.0
+    a, b = lo - pad, hi + pad
+    if res is None or np.any((np.real(res.positions) >= a) & (np.real(res.positions) <= b)):
+        return model.basis_shapes
+    from numpy.polynomial import chebyshev
+
+    n = CHEBYSHEV_NODES
+    t_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    values = res.shapes(0.5 * (a + b) + 0.5 * (b - a) * t_nodes)  # (n, r)
+    coef = chebyshev.chebfit(t_nodes, values, n - 1)  # (n, r)
+    modes = np.asarray(model.mode_numbers) * np.pi
+
+    def shapes(xi):
+        t = (2.0 * xi - (a + b)) / (b - a)
+        return np.concatenate([np.sin(np.outer(xi, modes)), chebyshev.chebval(t, coef).T],
+                              axis=1)
+
+    return shapes

@@ -187,11 +187,8 @@ def envelope_study(study):
         lo, hi = max(mode.omega_s_range[0], band[0]), min(mode.omega_s_range[1], band[1])
         points.append(SweepPoint(index=n, values={"lock_in_mode": mode.j}, params=params,
                                  omega_s_range=(lo, hi), csv=f"modes/{mode.j}.csv"))
-    # the envelope takes each mode's orbits in its own band only (envelope_output), so the
-    # honest checks do not count the orbits beyond it against the job (study/statuses.py)
-    engineering = dict(study.engineering, own_band_only=True) if study.engineering else None
     return replace(study, sweep={"lock_in_mode": [m.j for m in modes]},
-                   points=tuple(points), engineering=engineering), modes
+                   points=tuple(points)), modes
 
 
 class _BranchWithClamp:

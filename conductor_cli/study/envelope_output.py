@@ -18,11 +18,6 @@ linearly in V; it is stable when the segment's end nearer to V is stable (a bifu
 point, never 'stable', defers to the other end). The clamp stresses and strain are computed
 from the interpolated y_max and frequency (model/bending.py).
 
-**Own bands.** Mode j's orbits count only within its own band (engine.families.own_band:
-halfway to each neighbour's frequency); beyond it they vibrate nearer a neighbour's frequency,
-where that neighbour's own job (a window around it) represents the span and mode j's window
-does not. Its modes/<j>.csv keeps every orbit.
-
 **Flags.** At each grid speed: ``orbits`` = number of stable orbits, ``modes`` = number of
 distinct modes among them, ``coexisting`` = orbits > 1 (hysteresis), ``between_modes`` =
 modes > 1 (hysteresis between modes), ``envelope`` marks the orbit with the largest y_max.
@@ -105,19 +100,13 @@ def _segment_rows(v: np.ndarray, q: np.ndarray, stable: np.ndarray, boundary: np
     return np.concatenate(idx), np.concatenate(vals), np.concatenate(stab)
 
 
-def orbits_on_grid(frame: pd.DataFrame, grid: np.ndarray, mode: int,
-                   band: tuple[float, float] | None = None) -> pd.DataFrame:
-    """The stable orbits of one mode's branches at the grid speeds (module docs); with
-    ``band`` (the mode's own band in omega, engine.families.own_band) the orbits outside it
-    count as not stable here: they belong to a neighbouring mode's job."""
+def orbits_on_grid(frame: pd.DataFrame, grid: np.ndarray, mode: int) -> pd.DataFrame:
+    """The stable orbits of one mode's branches at the grid speeds (module docs)."""
     parts = []
     for branch_id, b in frame.groupby("branch", sort=True):
         v = b["wind_speed"].to_numpy(float)
         q = b[list(INTERPOLATED)].to_numpy(float)
         stable = b["stable"].astype(str).str.lower().eq("true").to_numpy()
-        if band is not None and "omega" in b:
-            om = b["omega"].to_numpy(float)
-            stable = stable & (om >= band[0]) & (om <= band[1])
         boundary = (b["stability"].astype(str) == "boundary").to_numpy()
         gi, vals, stab = _segment_rows(v, q, stable, boundary, grid)
         if gi.size == 0 or not np.any(stab):
@@ -134,14 +123,11 @@ def orbits_on_grid(frame: pd.DataFrame, grid: np.ndarray, mode: int,
 
 # -- the envelope table ---------------------------------------------------------------------
 def envelope_table(mode_frames: dict[int, pd.DataFrame], grid: np.ndarray, D: float,
-                   clamp, ebm_y_mm: np.ndarray | None,
-                   bands: dict[int, tuple[float, float] | None] | None = None) -> pd.DataFrame:
+                   clamp, ebm_y_mm: np.ndarray | None) -> pd.DataFrame:
     """ENVELOPE_COLUMNS: every stable orbit at every grid speed (module docs). ``clamp`` is a
     bending.ClampConductor (None: stress and strain columns empty); ``ebm_y_mm`` the EBM
-    amplitude at each grid speed (None: empty); ``bands`` each mode's own band (None: all
-    its orbits)."""
-    bands = bands or {}
-    orbits = [orbits_on_grid(f, grid, j, bands.get(j)) for j, f in sorted(mode_frames.items())]
+    amplitude at each grid speed (None: empty)."""
+    orbits = [orbits_on_grid(f, grid, j) for j, f in sorted(mode_frames.items())]
     orbits = [o for o in orbits if len(o)]
     df = (pd.concat(orbits, ignore_index=True) if orbits else
           pd.DataFrame(columns=["grid_index", "mode", "branch", *INTERPOLATED]))
@@ -199,16 +185,11 @@ def envelope_maximum(table: pd.DataFrame) -> pd.DataFrame:
 
 # -- mode statuses --------------------------------------------------------------------------
 def mode_status(entry: dict[str, Any], frame: pd.DataFrame | None,
-                omega_s_range: tuple[float, float], band: tuple[float, float],
-                own: tuple[float, float] | None = None) -> str:
-    """A mode's status (module docs); with ``own`` (its own band in omega) only the stable
-    orbits inside it count, as in the envelope table."""
+                omega_s_range: tuple[float, float], band: tuple[float, float]) -> str:
+    """A mode's status (module docs)."""
     if entry.get("status") == "failed" or frame is None:
         return str(entry.get("status", "failed"))
     stable = frame["stable"].astype(str).str.lower().eq("true") if len(frame) else []
-    if own is not None and len(frame) and "omega" in frame:
-        om = frame["omega"].astype(float)
-        stable = stable & (om >= own[0]) & (om <= own[1])
     if not len(frame) or not np.any(stable):
         return "no_stable_orbit" if entry.get("status") == "ok" else str(entry["status"])
     amp = frame["displacement_max"].to_numpy(float)
@@ -261,7 +242,7 @@ def write_envelope_outputs(ctx) -> None:
     frames = _mode_frames(ctx)
     ebm_y, ebm_note = _ebm_on_grid(study, grid)
     clamp = clamp_conductor(c)
-    table = envelope_table(frames, grid, c.D, clamp, ebm_y, _own_bands(ctx.study, frames))
+    table = envelope_table(frames, grid, c.D, clamp, ebm_y)
     _write(ctx, ENVELOPE_CSV, csv_text(table))
     damage, bins = envelope_damage(table, env, c)
     if bins is not None:
@@ -289,16 +270,6 @@ def _write(ctx, name: str, text: str) -> None:
     ctx.paths.append(path)
 
 
-def _own_bands(study, frames) -> dict[int, tuple[float, float] | None]:
-    """Each mode's own band (engine.families.own_band of its window)."""
-    from conductor_cli.engine.families import own_band
-    from conductor_cli.model.lock_in_modes import mode_window
-
-    return {j: own_band(study.base_params.with_values(
-        beam_modes=mode_window(j, study.envelope.mode_window), lock_in_mode=j))
-        for j in frames}
-
-
 def _mode_frames(ctx) -> dict[int, pd.DataFrame]:
     """Each finished mode's frame (as its CSV reads back), keyed by j."""
     import io
@@ -321,12 +292,10 @@ def envelope_summary(study, table, frames, entries, damage, bins, notes) -> dict
     from conductor_cli.study.screen_report import screening_verdicts
 
     env = study.envelope
-    bands = _own_bands(study, frames)
     modes = []
     for point, entry in zip(study.points, entries, strict=True):
         j = int(point.values["lock_in_mode"])
-        status = mode_status(entry, frames.get(j), point.omega_s_range, study.omega_s_range,
-                             bands.get(j))
+        status = mode_status(entry, frames.get(j), point.omega_s_range, study.omega_s_range)
         modes.append({"j": j, "status": status, "csv": entry.get("csv"),
                       "wind_speed": _speeds(study, point.omega_s_range),
                       "reason": entry.get("reason", "")})

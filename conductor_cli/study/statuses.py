@@ -14,10 +14,7 @@ basis_unconverged   the discretisation is at its truncation on some orbit: the l
                     damper point moves it by more than DAMPER_ATTACHMENT_ERROR_MAX of its
                     motion at the stable orbits' frequencies
                     (families.damper_attachment_error: the omitted modes that a damper near
-                    a clamp deflects; residual modes, ``model.residual_modes``, hold them),
-                    or a window has stable orbits beyond the lock-in mode's own band
-                    (families.own_band; not counted in an envelope, which takes each mode in
-                    its own band)
+                    a clamp deflects; residual modes, ``model.residual_modes``, hold them)
 outside_law_range   a stable orbit's antinode amplitude y/D exceeds the range where the laws
                     the model uses are fitted: 0.8 for the calibrated wake (its fit range,
                     docs/model.md Sec. 9), 1.0 otherwise (the wind power laws of
@@ -76,18 +73,15 @@ def honest_checks(data: pd.DataFrame, families: Mapping[str, Any] | None,
         out.append(("basis_unconverged", f"edge mode(s) {basis.get('edge_modes')} of the "
                     f"window carry {edge:.2g} of the lock-in mode (> {EDGE_MODE_RATIO_MAX:g}):"
                     " widen the mode window"))
-    beyond = basis.get("beyond_own_band")
-    if beyond and not (engineering or {}).get("own_band_only"):
-        out.append(("basis_unconverged", f"{beyond} stable orbit(s) of the mode window vibrate "
-                    "nearer a neighbouring mode's frequency than the lock-in mode's (outside "
-                    "its own band): the window does not represent them (widen it, or use "
-                    "conductor envelope, which takes each mode in its own band)"))
     error = basis.get("damper_attachment_error")
     if error is not None and error > DAMPER_ATTACHMENT_ERROR_MAX:
+        cure = ("the residual modes are exact at the lock-in mode's frequency only: widen "
+                "the mode window or narrow the range" if basis.get("residual_modes") else
+                "model.residual_modes: true adds the omitted modes")
         out.append(("basis_unconverged", f"the mode basis misses compliance at a damper point "
                     f"that moves it by {error:.1%} of its motion (> "
-                    f"{DAMPER_ATTACHMENT_ERROR_MAX:.0%}) at the stable orbits' frequencies: "
-                    "model.residual_modes: true adds the omitted modes (docs/model.md Sec. 12)"))
+                    f"{DAMPER_ATTACHMENT_ERROR_MAX:.0%}) somewhere in the stable orbits' "
+                    f"frequency band: {cure} (docs/model.md Sec. 12)"))
     limit = float(engineering.get("law_y_over_d_max", Y_OVER_D_LAW_MAX))
     if len(stable) and "y_over_D" in stable:
         worst = float(pd.to_numeric(stable["y_over_D"]).max())
