@@ -5,6 +5,7 @@
     .venv/bin/python bench/structured.py point      # corrector+tangent and stability per point
     .venv/bin/python bench/structured.py branches   # dense vs structured families, N = 16, 32
     .venv/bin/python bench/structured.py baseline --ref COMMIT   # N = 1 families vs COMMIT
+    .venv/bin/python bench/structured.py studies --ref COMMIT    # the paper studies vs COMMIT
     .venv/bin/python bench/structured.py branch     # default families, stability auto, N 16..200
     .venv/bin/python bench/structured.py ti         # reduced multipliers vs time integration
     .venv/bin/python bench/structured.py pointwise  # reduced vs monodromy along 2-damper families
@@ -264,6 +265,60 @@ def cmd_baseline(a):
                                  "times": summary})
 
 
+PAPER_STUDIES = ("damper_position", "inspan_mass", "hanging_mass", "dashpot")
+
+
+def cmd_studies(a):
+    """The paper's four sweep studies end to end (``conductor sweep --force --quiet``, fresh
+    processes, jobs 2) with this tree and with the whole package at --ref (git archive),
+    interleaved; medians of wall time per study, and whether the branches CSVs are
+    byte-identical."""
+    code = "import sys; sys.path.insert(0, sys.argv[1]); from conductor_cli.cli import main; " \
+           "sys.argv = ['conductor'] + sys.argv[2:]; main()"
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ref = Path(tmp) / "ref"
+        ref.mkdir()
+        subprocess.run(f"git -C {ROOT} archive {a.ref} conductor_cli | tar -x -C {ref}",
+                       shell=True, check=True)
+        times = {(k, s): [] for k in ("here", "ref") for s in PAPER_STUDIES}
+        for _ in range(a.repeats):
+            for s in PAPER_STUDIES:
+                for key, path in (("here", str(ROOT)), ("ref", str(ref))):
+                    dest = Path(tmp) / f"{key}_{s}"
+                    t0 = time.perf_counter()
+                    subprocess.run([sys.executable, "-c", code, path, "sweep",
+                                    str(ROOT / "configs" / f"{s}.yaml"), "--out", str(dest),
+                                    "--force", "--quiet"], check=True, cwd=tmp,
+                                   capture_output=True)
+                    times[(key, s)].append(time.perf_counter() - t0)
+        for s in PAPER_STUDIES:
+            here, old = stats(times[("here", s)]), stats(times[("ref", s)])
+            same, diff = _csv_agreement(Path(tmp) / f"here_{s}" / "branches.csv",
+                                        Path(tmp) / f"ref_{s}" / "branches.csv")
+            out[s] = {"here": here, "ref": old, "csv_identical": same,
+                      "common_columns_max_abs_diff": diff}
+            print(f"[studies] {s:16s}: here {fmt(here, 's')}; at {a.ref}: {fmt(old, 's')}; "
+                  f"branches.csv identical: {same}, common columns max |diff| {diff}",
+                  flush=True)
+    save("structured_studies", {"machine": machine_info(), "ref": a.ref, "studies": out})
+
+
+def _csv_agreement(a: Path, b: Path):
+    """(byte-identical, max |difference| over the numeric columns both have, None when the
+    row counts differ)."""
+    import pandas as pd
+
+    if a.read_bytes() == b.read_bytes():
+        return True, 0.0
+    x, y = pd.read_csv(a), pd.read_csv(b)
+    if len(x) != len(y):
+        return False, None
+    cols = [c for c in x.columns if c in y.columns and x[c].dtype.kind in "fi"
+            and y[c].dtype.kind in "fi"]
+    return False, float(max((abs(x[c] - y[c]).max() for c in cols), default=0.0))
+
+
 def _branch_run(N, stability):
     """One compute_families of the default model with N modes (in this process): seconds,
     per-branch points and seconds (from the progress events), methods used per point."""
@@ -492,6 +547,9 @@ def main(argv=None):
     p = sub.add_parser("baseline")
     p.add_argument("--ref", required=True)
     p.add_argument("--repeats", type=int, default=5)
+    p = sub.add_parser("studies")
+    p.add_argument("--ref", required=True)
+    p.add_argument("--repeats", type=int, default=3)
     p = sub.add_parser("branch")
     p.add_argument("--modes", type=int, nargs="+", default=[16, 32, 64, 100, 200])
     p.add_argument("--stability", default="auto")
@@ -511,7 +569,7 @@ def main(argv=None):
         print(json.dumps(_branch_run(a.N, a.stability)))
         return
     {"solve": cmd_solve, "point": cmd_point, "branches": cmd_branches,
-     "baseline": cmd_baseline, "branch": cmd_branch, "ti": cmd_ti,
+     "baseline": cmd_baseline, "studies": cmd_studies, "branch": cmd_branch, "ti": cmd_ti,
      "pointwise": cmd_pointwise}[a.cmd](a)
 
 
