@@ -224,6 +224,23 @@ def edge_modes(params: ModelParams) -> tuple[int, ...]:
     return tuple(k for k in (0, len(modes) - 1) if k != params.lock_in_index)
 
 
+#: largest number of orbit frequencies the attachment error is evaluated at
+CHECK_FREQUENCIES_MAX = 25
+
+
+def _check_frequencies(omegas) -> np.ndarray | None:
+    """The stable orbits' own frequencies (thinned evenly to CHECK_FREQUENCIES_MAX, the band's
+    two ends always in), where the damper attachment error is evaluated: not a uniform grid
+    over the band, which could fall on a pole of the omitted modes' compliance where no orbit
+    is, or step over one where an orbit is."""
+    if not omegas:
+        return None
+    u = np.unique(np.asarray(omegas, dtype=float))
+    if u.size > CHECK_FREQUENCIES_MAX:
+        u = u[np.unique(np.round(np.linspace(0, u.size - 1, CHECK_FREQUENCIES_MAX)).astype(int))]
+    return u
+
+
 def own_band(params: ModelParams) -> tuple[float, float] | None:
     """The lock-in mode's own frequency band for a mode window (None for the full basis
     1..N): half the bare spacing to each neighbour around the lock-in mode's natural frequency
@@ -259,10 +276,11 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
     edge_mode_ratio  max over orbits and edge modes (:func:`edge_modes`) of
                      sum_k |C_edge,k| / sum_k |C_j,k| over the harmonics k >= 1 (each sum an
                      upper bound of max_theta |w|; None when there is no edge: a one-mode
-                     window or the full basis, or with residual modes, which hold the
-                     modes beyond the window)
-    damper_compliance_share  :func:`damper_compliance_share` over the frequency band of the
-                     stable orbits (all orbits when no stability is known)
+                     window or the full basis; kept with residual modes, which condense the
+                     omitted modes at the dampers only)
+    damper_compliance_share, damper_attachment_error  :func:`damper_compliance_share`
+                     and :func:`damper_attachment_error` at the stable orbits' frequencies
+                     (:func:`_check_frequencies`; all orbits when no stability is known)
     own_band         a window's :func:`own_band` (nondimensional omega; None: full basis)
     beyond_own_band  how many stable orbits of a window lie outside its own band (for
                      information: the lock-in orbits of a strongly locked wake sit a few
@@ -273,10 +291,7 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
     a comparable share: the basis is not converged for that orbit."""
     hb, params = problem.hb, problem.model.params
     j, H = params.lock_in_index, hb.harmonics
-    # with residual modes the modes beyond the window are in the basis (condensed at the
-    # dampers, exact at the reference frequency): the compliance share measures them, the
-    # edge-mode proxy does not apply
-    edges = () if params.residual_modes else edge_modes(params)
+    edges = edge_modes(params)
     band = own_band(params)
     harmonic = 0.0
     edge = 0.0 if edges else None
@@ -297,7 +312,7 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
             if edges:
                 sizes = np.abs(C[list(edges) + [j], 1:]).sum(axis=1)  # bounds of max |w|
                 edge = max(edge, float(sizes[:-1].max() / sizes[-1]))
-    band_omegas = np.linspace(min(omegas), max(omegas), 5) if omegas else None
+    band_omegas = _check_frequencies(omegas)
     return {"harmonic_ratio": harmonic, "edge_mode_ratio": edge,
             "edge_modes": [params.mode_numbers[k] for k in edges],
             "own_band": list(band) if band is not None else None,

@@ -212,7 +212,9 @@ def _attachment_amplitudes(y_max, f: float, span: EbmSpan, dampers) -> np.ndarra
     n = len(dampers)
     H = np.array([[attachment_receptance(f, span, dist[p], dist[q]) if end[p] == end[q]
                    else 0.0 for q in range(n)] for p in range(n)])
-    free = np.outer([math.sin(k * x) for x in dist], y)  # (n, len y)
+    # the free wave at x_d as in :func:`damper_power` (from the end x = 0); the receptance
+    # from the damper's nearer end
+    free = np.outer([math.sin(k * d.x_d) for d in dampers], y)  # (n, len y)
     W = free.astype(complex)
     for _ in range(50):
         Z = np.array([damper_impedance(omega, d, damper_stroke(omega, d, np.abs(W[p]))

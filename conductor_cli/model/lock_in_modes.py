@@ -76,7 +76,8 @@ def selection_basis(params: ModelParams, omega_top: float) -> int:
 def mode_frequencies(params: ModelParams, modes: int) -> np.ndarray:
     """omega_j for j = 1..modes (module docs): the natural frequency of the non-damper linear
     mode with the largest content of beam mode j, with the dampers, over the basis 1..modes."""
-    full = params.with_values(beam_modes=int(modes), lock_in_mode=1)
+    # the full basis itself: no residual modes (they would be condensed at mode 1)
+    full = params.with_values(beam_modes=int(modes), lock_in_mode=1, residual_modes=False)
     modal = natural_frequencies(full)
     candidates = np.where(modal.damper_fraction < 0.5)[0]
     if candidates.size == 0:

@@ -122,13 +122,14 @@ def natural_frequencies(
 ) -> ModalResult:
     """Natural frequencies of the linearised conductor + dampers.
 
-    ``modes`` overrides ``params.beam_modes`` (the number N of sine modes); ``count`` limits
+    ``modes`` overrides ``params.beam_modes`` (the number N of sine modes, without residual
+    modes); ``count`` limits
     the result to the lowest ``count`` frequencies (default: all N + n).
     """
     if modes is not None:
         if isinstance(modes, bool) or not isinstance(modes, (int, np.integer)) or modes < 1:
             raise ParameterError("beam_modes", f"must be an integer >= 1, got {modes!r}")
-        params = params.with_values(beam_modes=int(modes),
+        params = params.with_values(beam_modes=int(modes), residual_modes=False,
                                     lock_in_mode=min(params.lock_in_mode, int(modes)))
     M, K = linear_matrices(params)
     dim = M.shape[0]

@@ -294,13 +294,15 @@ def residual_modes_of(params) -> ResidualModes:
     key = (params.mode_numbers, params.s, xs, params.lock_in_mode)
     try:
         hit = _CACHE.get(key)
-    except TypeError:
-        hit = None
+        hashable = True
+    except TypeError:  # an unhashable value (an array): computed, not cached
+        hit, hashable = None, False
     if hit is None:
         hit = residual_modes(params.mode_numbers, params.s, xs, reference_frequency(params))
-        if len(_CACHE) > 64:
-            _CACHE.clear()
-        _CACHE[key] = hit
+        if hashable:
+            if len(_CACHE) > 64:
+                _CACHE.clear()
+            _CACHE[key] = hit
     return hit
 
 

@@ -80,8 +80,8 @@ def honest_checks(data: pd.DataFrame, families: Mapping[str, Any] | None,
                 "model.residual_modes: true adds the omitted modes")
         out.append(("basis_unconverged", f"the mode basis misses compliance at a damper point "
                     f"that moves it by {error:.1%} of its motion (> "
-                    f"{DAMPER_ATTACHMENT_ERROR_MAX:.0%}) somewhere in the stable orbits' "
-                    f"frequency band: {cure} (docs/model.md Sec. 12)"))
+                    f"{DAMPER_ATTACHMENT_ERROR_MAX:.0%}) at one of the stable orbits' "
+                    f"frequencies: {cure} (docs/model.md Sec. 12)"))
     limit = float(engineering.get("law_y_over_d_max", Y_OVER_D_LAW_MAX))
     if len(stable) and "y_over_D" in stable:
         worst = float(pd.to_numeric(stable["y_over_D"]).max())
