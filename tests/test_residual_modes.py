@@ -236,7 +236,8 @@ def test_lock_in_mode_damping_of_a_window_with_residual_modes(config, j):
     _, ref = lock_in_damping(config, j, 400, False)
     _, with_res = lock_in_damping(config, j, [j], True)
     _, bare = lock_in_damping(config, j, [j], False)
-    assert abs(with_res / ref - 1) < 0.12  # measured 1.8 % (j = 27), 9.7 % (j = 54)
+    # measured 1.8 % (j = 27), 9.7 % (j = 54): N = 400 is itself short of converged
+    assert abs(with_res / ref - 1) < (0.03 if j == 27 else 0.12)
     assert with_res > ref  # the full basis approaches it from below (N = 400, 1024, 2048)
     assert bare / ref - 1 < -0.15
 
@@ -267,3 +268,21 @@ def test_damper_attachment_error_and_dynamic_stiffness():
     v = (d.k + 1j * om * d.c_d) / (d.k + 1j * om * d.c_d - d.alpha_2 * om**2)  # per unit y
     force = -d.alpha_1 * om**2 + (d.k + 1j * om * d.c_d) * (1 - v)
     assert damper_dynamic_stiffness(d, om) == pytest.approx(force, rel=1e-12)
+
+
+def test_complex_step_derivative_through_the_residual_modes():
+    """d f/d xi_s of the model with residual modes by the complex step (model/complex_step.py,
+    through residual_modes' first-order complex eigen-perturbation) against a central
+    difference of real models."""
+    from conductor_cli.model.complex_step import complex_step_model
+
+    p = ModelParams.from_dict(dict(beam_modes=[9, 10, 11], lock_in_mode=10,
+                                   residual_modes=True, xi_s=0.04, alpha_1=0.02))
+    x = np.random.default_rng(2).normal(size=p.n_states) * 0.1
+    cs = complex_step_model(p, "xi_s", h=1e-30)
+    d_cs = np.imag(cs.rhs(x.astype(complex), 380.0)) / 1e-30
+    h = 1e-6
+    up = ConductorModel(p.with_values(xi_s=0.04 + h)).rhs(x, 380.0)
+    down = ConductorModel(p.with_values(xi_s=0.04 - h)).rhs(x, 380.0)
+    np.testing.assert_allclose(d_cs, (up - down) / (2 * h), rtol=1e-5,
+                               atol=1e-6 * np.abs(d_cs).max())

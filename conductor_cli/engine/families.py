@@ -322,6 +322,21 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
             "residual_modes": bool(params.residual_modes)}
 
 
+def missing_compliance(params: ModelParams, res, p: int, omegas: np.ndarray):
+    """(G_0(xi_p, xi_p), R_C,p(omega) - R_psi,p(omega) for each omega): the bare span's static
+    compliance at damper p and the compliance there that the basis misses, the omitted sine
+    modes' less the residual modes' ``res`` (None: no residual modes)."""
+    from conductor_cli.model.residual_modes import omitted_compliance
+
+    total, omitted = omitted_compliance(params.mode_numbers, params.s, params.dampers[p].xi_s,
+                                        omegas)
+    if res is not None:
+        phi = res.at_dampers[p]
+        omitted = omitted - (2.0 * phi**2 / (res.stiffness[None, :]
+                                             - omegas[:, None] ** 2)).sum(axis=1)
+    return total, omitted
+
+
 def damper_compliance_share(params: ModelParams, omegas=None) -> float | None:
     """min over the dampers p (and the frequencies ``omegas``) of the share of the bare span's
     compliance at the damper point that the basis holds:
@@ -343,7 +358,7 @@ def damper_compliance_share(params: ModelParams, omegas=None) -> float | None:
     lock-in amplitude's error against N = 2048 is 16 % for the one-mode window (share
     0.006), 2.7 % at N = 200 (0.83), 0.26 % at N = 1024 (0.98) (docs/performance.md
     Sec. 6). None without dampers."""
-    from conductor_cli.model.residual_modes import omitted_compliance, residual_modes_of
+    from conductor_cli.model.residual_modes import residual_modes_of
 
     if not params.dampers:
         return None
@@ -356,11 +371,7 @@ def damper_compliance_share(params: ModelParams, omegas=None) -> float | None:
         xi = min(d.xi_s, 1.0 - d.xi_s)
         if xi <= 0.0:
             continue
-        total, omitted = omitted_compliance(params.mode_numbers, params.s, d.xi_s, omegas)
-        if res is not None:
-            phi = res.at_dampers[p]
-            omitted = omitted - (2.0 * phi**2 / (res.stiffness[None, :]
-                                                 - omegas[:, None] ** 2)).sum(axis=1)
+        total, omitted = missing_compliance(params, res, p, omegas)
         if total > 0.0:
             shares.append(1.0 - float(np.max(np.abs(omitted))) / total)
     return min(shares) if shares else None
@@ -388,7 +399,7 @@ def damper_attachment_error(params: ModelParams, omegas) -> float | None:
     negligible damper gives ~0 whatever the basis; the published damper at 1 m of the
     Aster 570 span in a one-mode window without residual modes gives 0.3 at 1 m/s. None
     without dampers or frequencies."""
-    from conductor_cli.model.residual_modes import omitted_compliance, residual_modes_of
+    from conductor_cli.model.residual_modes import residual_modes_of
 
     omegas = np.atleast_1d(np.asarray(omegas if omegas is not None else [], dtype=float))
     if not params.dampers or omegas.size == 0:
@@ -402,11 +413,7 @@ def damper_attachment_error(params: ModelParams, omegas) -> float | None:
         done.append(d.xi_s)
         if not 0.0 < d.xi_s < 1.0:
             continue
-        _, omitted = omitted_compliance(params.mode_numbers, params.s, d.xi_s, omegas)
-        if res is not None:
-            phi = res.at_dampers[p]
-            omitted = omitted - (2.0 * phi**2 / (res.stiffness[None, :]
-                                                 - omegas[:, None] ** 2)).sum(axis=1)
+        _, omitted = missing_compliance(params, res, p, omegas)
         D = np.array([sum(damper_dynamic_stiffness(q, w) for q in params.dampers
                           if abs(q.xi_s - d.xi_s) <= 1e-12) for w in omegas])
         worst = max(worst, float(np.max(np.abs(D * omitted))))

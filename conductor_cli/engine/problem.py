@@ -487,23 +487,13 @@ def _span_maximum(Cw: np.ndarray, H: int, model) -> float:
     N > 1 (phi_i = sin(i pi xi) over ``model.mode_numbers``, 1..N or a mode window, and the
     residual modes' shapes): a 401-point grid in xi, refined around its maximum by
     :func:`_refine_span_max`."""
-    xi, shapes = _span_grid(model)
+    xi, shapes = model.span_grid
     vals = trig_max_abs(shapes @ Cw, H)
     k = int(np.argmax(vals))
     disp = float(vals[k])
     if 0 < k < len(xi) - 1:
         disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, model)
     return disp
-
-
-def _span_grid(model):
-    """(the 401-point grid in xi, the basis functions on it), kept on the model."""
-    grid = getattr(model, "_span_grid_cache", None)
-    if grid is None:
-        xi = np.linspace(0.0, 1.0, 401)
-        grid = (xi, model.basis_shapes(xi))
-        model._span_grid_cache = grid
-    return grid
 
 
 def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,

@@ -301,6 +301,12 @@ class ConductorModel:
             out = np.concatenate([out, self.residual.shapes(xi)], axis=1)
         return out
 
+    @cached_property
+    def span_grid(self) -> tuple[np.ndarray, np.ndarray]:
+        """(401 points evenly over [0, 1], the basis functions there): the span maximum's grid."""
+        xi = np.linspace(0.0, 1.0, 401)
+        return xi, self.basis_shapes(xi)
+
     def displacement(self, x: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """w(xi, tau) = sum_i w_i phi_i(xi) for states x (2d, m): returns (len(xi), m)
         (phi_i = sin(i pi xi), and the residual modes' shapes)."""
