@@ -6,7 +6,8 @@
 Selects the study's modes (``envelope_study``), runs ``envelope_compute`` on the Case of each
 requested mode j in this process and records its CPU time (``time.process_time``), the
 families (label, status, points, stable points) and the starts (kind, status). With
-``--profile`` the top functions by cumulative time are printed.
+``--profile`` the top functions by cumulative time (``--sort tottime``: own time) are
+printed.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from conductor_cli.study.envelope import envelope_compute, envelope_study
 from conductor_cli.study.schema import load_study
 
 
-def run_mode(case, profile: bool) -> dict:
+def run_mode(case, profile: bool, sort: str = "cumulative") -> dict:
     """CPU and wall time of one mode job and a summary of its result."""
     prof = cProfile.Profile() if profile else None
     t0, c0 = time.perf_counter(), time.process_time()
@@ -49,7 +50,7 @@ def run_mode(case, profile: bool) -> dict:
                         for b in fams]}
     if prof:
         s = io.StringIO()
-        pstats.Stats(prof, stream=s).sort_stats("cumulative").print_stats(35)
+        pstats.Stats(prof, stream=s).sort_stats(sort).print_stats(35)
         print(s.getvalue())
     return out
 
@@ -59,6 +60,8 @@ def main() -> None:
     ap.add_argument("config", type=Path)
     ap.add_argument("--modes", type=int, nargs="+", default=[27, 109, 190])
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--sort", default="cumulative", choices=("cumulative", "tottime"),
+                    help="order of the profile's functions")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--label", default="")
     args = ap.parse_args()
@@ -67,7 +70,7 @@ def main() -> None:
     results = {}
     with threadpool_limits(1):
         for j in args.modes:
-            r = run_mode(mode_study.case(index[j]), args.profile)
+            r = run_mode(mode_study.case(index[j]), args.profile, args.sort)
             results[j] = r
             print(f"j = {j}: {r['cpu_s']:.2f} s CPU, {r['wall_s']:.2f} s wall, {r['status']}, "
                   f"branches {r['branches']}, starts {r['starts']}", flush=True)

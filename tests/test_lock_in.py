@@ -243,3 +243,36 @@ def test_backbone_seed_is_an_orbit_of_the_model_and_replaces_the_integration(tmp
     assert not [s for s in families.starts if "stages" in s.detail]
     assert any(s.detail.get("seed") == "backbone" and s.branch is not None
                for s in families.starts)
+
+
+def test_backbone_seed_stops_keep_the_same_orbits(tmp_path, monkeypatch):
+    """The backbone seeds' Newton stops (families.SEED_DIVERGED, SEED_DUPLICATE: a diverging
+    start, an iterate heading for an orbit already found) drop nothing but work: the seeds
+    at the Aster 570 one-mode case's first start are the same orbits (amplitudes to 1e-9)
+    as with the stops off, from fewer Jacobian evaluations."""
+    import conductor_cli.engine.families as families
+    from conductor_cli.engine.families import _FamilySearch
+
+    path = tmp_path / "s.yaml"
+    path.write_text(ASTER_LOCK_IN)
+    case = load_study(path).case(0)
+
+    def seeds_and_evaluations():
+        search = _FamilySearch(case, None)
+        problem = search.problem
+        ws = lock_in_starts(problem.model.params, case.omega_s_range,
+                            search_window=search.window)[0]
+        calls = []
+        original = problem.residual_and_jacobian
+        monkeypatch.setattr(problem, "residual_and_jacobian",
+                            lambda *a, **k: calls.append(1) or original(*a, **k))
+        seeds = search._backbone_seeds(ws, BACKBONE_FORCING)
+        return sorted(p.observables.amplitude for p, _ in seeds), len(calls)
+
+    with_stops, n_with = seeds_and_evaluations()
+    monkeypatch.setattr(families, "SEED_DIVERGED", math.inf)
+    monkeypatch.setattr(families, "SEED_DUPLICATE", 0.0)
+    without, n_without = seeds_and_evaluations()
+    assert with_stops and len(with_stops) == len(without)
+    assert np.allclose(with_stops, without, rtol=1e-9, atol=0.0)
+    assert n_with < n_without

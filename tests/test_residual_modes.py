@@ -286,3 +286,23 @@ def test_complex_step_derivative_through_the_residual_modes():
     down = ConductorModel(p.with_values(xi_s=0.04 - h)).rhs(x, 380.0)
     np.testing.assert_allclose(d_cs, (up - down) / (2 * h), rtol=1e-5,
                                atol=1e-6 * np.abs(d_cs).max())
+
+
+@pytest.mark.parametrize("s, xi, basis, factors", [
+    (80.33, 0.05, list(range(1, 28)), (0.5, 0.97, 1.03)),
+    (ASTER_S, 1.0 / 350.0, [27], (0.97, 0.999, 1.003, 1.03)),
+    (ASTER_S, 1.0 / 350.0, [150], (0.99, 1.004, 1.02)),
+    (ASTER_S, 1.0 / 350.0, list(range(1, 101)), (0.98, 1.01)),
+    (0.0, 0.1, [1], (0.3, 2.0)),
+])
+def test_omitted_compliance_tail_is_below_its_bound(s, xi, basis, factors):
+    """omitted_compliance sums the dynamic part to dynamic_terms(omega) modes (the tail
+    bound 4 omega^2 / (7 pi^8 I^7) below 1e-10 G_0): against 10^6 terms it is within 1e-10
+    of G_0, with far fewer terms than that."""
+    from conductor_cli.model.residual_modes import dynamic_terms, omitted_compliance
+
+    w = np.sqrt(modal_stiffness(max(basis), s)) * np.asarray(factors)
+    G0, fast = omitted_compliance(basis, s, xi, w)
+    _, brute = omitted_compliance(basis, s, xi, w, n_terms=1_000_000)
+    assert np.max(np.abs(fast - brute)) <= 1e-10 * G0
+    assert dynamic_terms(w.max(), G0, max(basis)) < 50_000

@@ -226,6 +226,10 @@ def edge_modes(params: ModelParams) -> tuple[int, ...]:
 
 #: largest number of orbit frequencies the attachment error is evaluated at
 CHECK_FREQUENCIES_MAX = 25
+#: backbone seeds' Newton stops (Families._seed_abandon): an update this many times the
+#: iterate diverges; an iterate this close (relative) to a found orbit converges to it
+SEED_DIVERGED = 1e3
+SEED_DUPLICATE = 1e-4
 
 
 def _check_frequencies(omegas) -> np.ndarray | None:
@@ -783,7 +787,8 @@ class _FamilySearch:
                                                                 omega, wake)
             if z is None:
                 continue
-            z, ok, _ = problem.correct_fixed(z, omega_s, BACKBONE_NEWTON_ITERATIONS)
+            z, ok, _ = problem.correct_fixed(z, omega_s, BACKBONE_NEWTON_ITERATIONS,
+                                             abandon=self._seed_abandon((*known, *found)))
             if not ok or not np.all(np.isfinite(z)):
                 continue
             amp = problem.observables(z, omega_s, span=False).amplitude
@@ -793,6 +798,27 @@ class _FamilySearch:
             found.append((problem.make_point(np.concatenate([z, [omega_s]])), amplitude))
         return sorted(found, key=lambda s: not (s[0].floquet is not None
                                                 and s[0].floquet.stable))
+
+    def _seed_abandon(self, found: Sequence[tuple[OrbitPoint, float]]):
+        """The backbone seeds' Newton stop (:meth:`PeriodicOrbitProblem.correct_fixed`): an
+        update larger than SEED_DIVERGED times the iterate (weighted Fourier norm) is a
+        diverging start (measured on the Aster 570 envelope: such starts never come back
+        within BACKBONE_NEWTON_ITERATIONS); an iterate within SEED_DUPLICATE of an orbit
+        already found, with an update below that, converges to it (Newton's quadratic
+        convergence), and would be dropped as a duplicate."""
+        problem = self.problem
+        known = [p.z for p, _ in found]
+        sizes = [problem.orbit_norm(z) for z in known]
+
+        def abandon(z: np.ndarray, dz: np.ndarray) -> bool:
+            size, step = problem.orbit_norm(z), problem.orbit_norm(dz)
+            if not np.isfinite(step) or step > SEED_DIVERGED * size:
+                return True
+            return step <= SEED_DUPLICATE * size and any(
+                problem.orbit_norm(z - k) <= SEED_DUPLICATE * s
+                for k, s in zip(known, sizes, strict=True))
+
+        return abandon
 
     def _harmonic_balance_seeds(self, omega_s: float) -> list[tuple[OrbitPoint, float]]:
         """Orbits near omega_s on the amplitude ladder SEED_FORCING (A = B/|F|), each

@@ -286,8 +286,12 @@ class PeriodicOrbitProblem:
             return False
         return bool(np.all(np.abs(du[nC:]) <= tol * np.maximum(np.abs(u[nC:]), 1.0)))
 
-    def correct_fixed(self, z0: np.ndarray, omega_s: float, max_iter: int | None = None):
-        """Newton on F(z; omega_s) = 0 at fixed omega_s. Returns (z, converged, iterations)."""
+    def correct_fixed(self, z0: np.ndarray, omega_s: float, max_iter: int | None = None,
+                      abandon=None):
+        """Newton on F(z; omega_s) = 0 at fixed omega_s. Returns (z, converged, iterations).
+        ``abandon(z, dz)``, called after each update that has not converged, stops the
+        iteration (not converged) when it returns True: a caller's test that the iterate is
+        diverging or heading for an orbit it already has."""
         z = z0.copy()
         for it in range(1, (max_iter or self.settings.newton_max_iter) + 1):
             F, A = self.residual_and_jacobian(z, omega_s)
@@ -297,7 +301,15 @@ class PeriodicOrbitProblem:
             z = z + dz
             if self.converged(dz, z):
                 return z, True, it
+            if abandon is not None and abandon(z, dz):
+                return z, False, it
         return z, False, it
+
+    def orbit_norm(self, z: np.ndarray) -> float:
+        """The weighted norm of the Fourier part of z (the size :meth:`converged` judges an
+        update against)."""
+        nC = self.hb.n_states * self.hb.K
+        return float(np.linalg.norm(self.weights[:nC] * z[:nC]))
 
     def correct_fixed_amplitude(self, z0, omega_s0, index: int, value: float):
         """Newton with coefficient z[index] fixed to ``value`` and omega_s free."""

@@ -33,6 +33,7 @@ pinned tensioned beam (below) so that only terms decaying like i^-4 are summed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +43,8 @@ RESIDUAL_TERMS_MIN = 100_000
 #: sine modes summed for the shapes psi_r(xi) (the static part is in closed form; 1024
 #: terms are within 2.4e-6 of 4096 on the Aster 570 studies, relative to the largest value)
 SHAPE_TERMS = 1024
+#: most sine modes in :func:`dynamic_terms` (omega ~ 1e9, far beyond any span's band)
+MAX_DYNAMIC_TERMS = 10_000_000
 
 
 def _real(x):
@@ -258,21 +261,35 @@ def _eigh_c(A):
     return lam + 1j * dlam, Q + 1j * (Q @ C)
 
 
+def dynamic_terms(omega_max, G0, basis_max, rel_tol=1e-10):
+    """The number of sine modes I after which the dynamic tail of the omitted compliance,
+    sum_{i > I} 2 sin^2(i pi xi) omega^2 / (K_i (K_i - omega^2)), is below ``rel_tol`` G0
+    for every omega <= omega_max. For (i pi)^4 >= 2 omega^2 a term is at most
+    4 omega^2 / (i pi)^8 (K_i >= (i pi)^4, K_i - omega^2 >= K_i / 2), so the tail is at most
+    the integral 4 omega^2 / (7 pi^8 I^7). At least 8 max(basis) and 64 terms."""
+    w2 = float(omega_max) ** 2
+    need = (4.0 * w2 / (7.0 * np.pi**8 * rel_tol * abs(G0))) ** (1.0 / 7.0) if w2 > 0 else 0.0
+    edge = (2.0 * w2) ** 0.25 / np.pi  # (i pi)^4 >= 2 omega^2 from here on
+    return int(min(max(64, 8 * int(basis_max), math.ceil(need), math.ceil(edge) + 1),
+                   MAX_DYNAMIC_TERMS))
+
+
 def omitted_compliance(mode_numbers, s, xi, omegas, n_terms=None):
     """(G_0(xi, xi), R_C(omega) for each omega): the full static compliance at the point xi
     and the omitted sine modes' compliance there, sum_{i not in basis} 2 sin^2(i pi xi) /
     (K_i - omega^2) = G_0 - sum_basis 2 sin^2/K_i + sum_{i not in basis} 2 sin^2 omega^2 /
-    (K_i (K_i - omega^2)) (the last to i = max(10^5, 200/xi), terms ~ i^-4)."""
+    (K_i (K_i - omega^2)) (the last to i = :func:`dynamic_terms`, terms ~ omega^2 i^-8:
+    its tail below 1e-10 G_0)."""
     basis = np.asarray(mode_numbers, dtype=int)
     omegas = np.atleast_1d(np.asarray(omegas, dtype=float))
-    x = min(xi, 1.0 - xi)
-    I = n_terms or max(RESIDUAL_TERMS_MIN, int(200.0 / x), 8 * int(basis.max()))
+    G0 = float(static_green(xi, xi, s))
+    I = n_terms or dynamic_terms(np.max(np.abs(omegas)) if omegas.size else 0.0, G0,
+                                 basis.max())
     i = np.arange(1, I + 1)
     omitted = np.ones(I, dtype=bool)
     omitted[basis[basis <= I] - 1] = False
     K = modal_stiffness(i[omitted], s)
     S2 = np.sin(i[omitted] * np.pi * xi) ** 2
-    G0 = float(static_green(xi, xi, s))
     Kb = modal_stiffness(basis, s)
     static = G0 - float(np.sum(2.0 * np.sin(basis * np.pi * xi) ** 2 / Kb))
     w2 = omegas[:, None] ** 2
