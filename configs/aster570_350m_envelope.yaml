@@ -11,9 +11,13 @@
 #   examples/stockbridge_power.py at commit 67ea7c1), split exactly into its four modes, each
 #   one of the model's single-mass dampers at the same point (model/stockbridge_reduction.py;
 #   docs/engineering.md section 7, as configs/aster570_350m_damper.yaml).
-# * basis: each mode j alone with its residual modes (model.residual_modes: the other sine
-#   modes condensed at the damper; docs/model.md section 12): within 0.1 % of the converged
-#   full basis at j = 27 (bench/residual_modes.py), where a window without them is 16 % high.
+# * basis: a window of 3 modes centred on the lock-in orbit's frequency (envelope.
+#   window_centre: orbit, the default; engine/orbit_window.py) with the residual modes of the
+#   others (model.residual_modes, docs/model.md sections 12-13). The calibrated wake pulls the
+#   orbit of mode j 0.2 (j = 27) to 3.2 (j = 163) mode spacings above the mode's frequency,
+#   where the modes j + 1 ... are resonant: a window around j alone is 18 % low at 3 m/s and
+#   13 % at 6 m/s against wider windows; the orbit-centred window is within 0.4 % of a
+#   9-mode one (tests/test_orbit_window.py).
 # * wake: the calibrated set of docs/model.md section 9 (fit of the wake oscillator's power to
 #   the CIGRE law): C_L0 = 0.3, G = 0.005365, F_D = -56.27, alpha_D = 1.0148, i.e.
 #   F = F_D / D = -1812.2 1/m and alpha = alpha_D / D = 32.68 1/m.
@@ -45,7 +49,7 @@ ebm:
   damping_law: noiseux
 envelope:
   wind_speed: [1.0, 7.0]
-  mode_window: 1
+  mode_window: 3
   margin: 1.0
   grid_step: 0.002
   weibull: {k: 2.0, c: 3.5}

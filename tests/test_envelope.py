@@ -113,7 +113,14 @@ def test_each_mode_equals_a_single_mode_wind_speed_run(small_run):
     speeds = [float(speed_from_omega_s(w, c, st)) for w in point.omega_s_range]
     single = small_span()
     del single["envelope"]
-    single["model"] = {**single["model"], "beam_modes": mode_window(3, 3), "lock_in_mode": 3}
+    # the job's basis: the window of 3 re-centred on the orbit's frequency (here the pull is
+    # far below a spacing, so it stays around j), as its manifest records it
+    job = next(j for j in json.loads((out / "manifest.json").read_text())["jobs"]
+               if j["values"] == {"lock_in_mode": 3})
+    record = job["families"]["basis"]["orbit_window"]
+    assert record["requested_window"] == mode_window(3, 3)
+    assert record["centre"] == 3 and record["window"] == mode_window(3, 3)
+    single["model"] = {**single["model"], "beam_modes": record["window"], "lock_in_mode": 3}
     single["continuation"] = {"wind_speed": speeds}
     single["wind"] = {**single["wind"], "speed": 1.2}  # the envelope's lift reference: V_min
     case = parse_study(single).case(0)

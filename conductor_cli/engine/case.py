@@ -37,6 +37,8 @@ class Case:
                    period-2 orbit at every period doubling (engine/branch_switching.py)
     lens           a physical axis (model/physical_axis.py): ``axis`` is then the physical
                    key (``conductor.T``, ...) and ``omega_s_range`` its range in its units
+    orbit_window   re-centre the mode window (``params.beam_modes``) on the lock-in orbit's
+                   frequency before the search (engine/orbit_window.py; envelope jobs)
     """
 
     params: ModelParams = field(default_factory=ModelParams)
@@ -47,6 +49,7 @@ class Case:
     omega_s: float | None = None
     switch_branches: bool = False
     lens: PhysicalLens | None = None
+    orbit_window: bool = False
 
     def __post_init__(self):
         if not isinstance(self.params, ModelParams):
@@ -67,6 +70,11 @@ class Case:
         object.__setattr__(self, "start_omega_s", starts)
         if not isinstance(self.switch_branches, bool):
             raise ParameterError("switch_branches", "must be true or false")
+        if not isinstance(self.orbit_window, bool):
+            raise ParameterError("orbit_window", "must be true or false")
+        if self.orbit_window and self.axis != "omega_s":
+            raise ParameterError("orbit_window", "a window following the orbit is for the "
+                                 "omega_s axis")
         self._check_axis()
 
     def _check_axis(self) -> None:
@@ -115,6 +123,8 @@ class Case:
             out["lens"] = asdict(self.lens)
         if self.switch_branches:  # only when set: the digests of other jobs stay as they were
             out["switch_branches"] = True
+        if self.orbit_window:  # likewise
+            out["orbit_window"] = True
         return out
 
     @classmethod
@@ -125,7 +135,8 @@ class Case:
                    start_omega_s=tuple(data.get("start_omega_s", ())),
                    axis=data.get("axis", "omega_s"), omega_s=data.get("fixed_omega_s"),
                    switch_branches=bool(data.get("switch_branches", False)),
-                   lens=PhysicalLens(**data["lens"]) if "lens" in data else None)
+                   lens=PhysicalLens(**data["lens"]) if "lens" in data else None,
+                   orbit_window=bool(data.get("orbit_window", False)))
 
     def digest(self) -> str:
         """A stable hash of :meth:`to_dict` (16 hex digits)."""
@@ -135,7 +146,7 @@ class Case:
     def with_params(self, params: ModelParams) -> Case:
         """The same job for other model parameters."""
         return Case(params, self.omega_s_range, self.settings, self.start_omega_s, self.axis,
-                    self.omega_s, self.switch_branches, self.lens)
+                    self.omega_s, self.switch_branches, self.lens, self.orbit_window)
 
     def params_at(self, value: float) -> ModelParams:
         """The model parameters at the axis value ``value`` (validated)."""

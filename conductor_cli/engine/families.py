@@ -142,6 +142,9 @@ class Families:
         return self.status == ResultStatus.COMPLETE
 
     basis: dict[str, Any] = field(default_factory=dict)
+    #: the model the families were traced in (a case's own, or its window re-centred on the
+    #: orbit: engine/orbit_window.py)
+    params: ModelParams | None = None
 
     def metadata(self) -> dict[str, Any]:
         out = {"status": str(self.status), "reasons": list(self.reasons),
@@ -550,7 +553,32 @@ def compute_families(case: Case, progress: Progress | None = None) -> Families:
     # (0.68 s vs 78 s measured for configs/two_dampers.yaml). Parallelism comes from the
     # runner's processes instead.
     with threadpool_limits(limits=1):
-        return _FamilySearch(case, progress).run()
+        record = None
+        if case.orbit_window:
+            from conductor_cli.engine.orbit_window import orbit_centred_case
+
+            case, record = orbit_centred_case(case)
+        result = _FamilySearch(case, progress).run()
+        basis = result.basis if record is None else {**result.basis, "orbit_window": record}
+        return replace(result, basis=basis, params=case.params)
+
+
+def lock_in_orbit_frequency(case: Case) -> float | None:
+    """The response frequency omega (nondimensional) of the largest stable backbone seed at
+    the first lock-in start of ``case`` (:func:`lock_in.lock_in_starts`; the ladders of
+    BACKBONE_LADDERS in turn until one gives a stable orbit), without tracing: where the
+    lock-in orbit vibrates. None when there is no start or no stable seed."""
+    with threadpool_limits(limits=1):
+        search = _FamilySearch(case, None)
+        starts = lock_in_starts(case.params, search.range, search_window=search.window)
+        seeds: list[tuple[OrbitPoint, float]] = []
+        for ladder in BACKBONE_LADDERS if starts else ():
+            seeds += search._backbone_seeds(starts[0], ladder, seeds)
+            stable = [p for p, _ in seeds if p.floquet is not None and p.floquet.stable]
+            if stable:
+                best = max(stable, key=lambda p: p.observables.amplitude)
+                return float(search.problem.hb.split(best.z)[1])
+    return None
 
 
 def search_window(omega_s_range: tuple[float, float]) -> tuple[float, float]:

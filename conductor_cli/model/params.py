@@ -323,6 +323,10 @@ class ModelParams:
         False, "add the residual-flexibility modes of the sine modes left out of the basis, "
         "condensed at the damper points at the lock-in mode's frequency (docs/model.md "
         "Sec. 12)", parser=_flag, allowed_text="true or false")
+    residual_reference_mode: int | None = param(
+        None, "sine mode (one of beam_modes) whose bare frequency is the residual modes' "
+        "reference frequency (null: the lock-in mode)", low=1, high=MAX_BEAM_MODES,
+        integer=True, optional=True)
 
     def __post_init__(self):
         dampers = self.dampers
@@ -346,6 +350,13 @@ class ModelParams:
                 "lock_in_mode", f"must be one of beam_modes {list(self.beam_modes)}, got "
                 f"{self.lock_in_mode}", value=self.lock_in_mode,
                 allowed="one of " + ", ".join(map(str, self.beam_modes)))
+
+        ref = self.residual_reference_mode
+        if ref is not None and ref not in self.mode_numbers:
+            raise ParameterError(
+                "residual_reference_mode", f"must be one of the beam modes (an omitted mode's "
+                f"frequency is a pole of the residual modes), got {ref}", value=ref,
+                allowed="null or one of the beam modes")
 
     @property
     def mode_numbers(self) -> tuple[int, ...]:
@@ -456,7 +467,8 @@ class ModelParams:
             out["dampers"] = [_damper_dict(d) for d in self.dampers]
         for key, (name, _spec) in GLOBAL_SPECS.items():
             value = getattr(self, name)
-            if name in ("lift_reference_omega_s", "self_damping") and value is None:
+            if name in ("lift_reference_omega_s", "self_damping",
+                        "residual_reference_mode") and value is None:
                 continue  # off by default: no key (hashes of such studies unchanged)
             if name == "residual_modes" and not value:
                 continue

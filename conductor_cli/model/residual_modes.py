@@ -297,8 +297,10 @@ def omitted_compliance(mode_numbers, s, xi, omegas, n_terms=None):
 
 
 def reference_frequency(params) -> float:
-    """omega_r of a model: the bare natural frequency sqrt(K_j) of its lock-in mode j."""
-    return np.sqrt(modal_stiffness(params.lock_in_mode, params.s))
+    """omega_r of a model: the bare natural frequency sqrt(K_c) of its
+    ``residual_reference_mode`` c (a mode of the basis), by default the lock-in mode j."""
+    c = params.residual_reference_mode
+    return np.sqrt(modal_stiffness(params.lock_in_mode if c is None else c, params.s))
 
 
 _CACHE: dict = {}
@@ -308,7 +310,8 @@ def residual_modes_of(params) -> ResidualModes:
     """The residual modes of ``params`` (its sine basis, tension, damper positions, lock-in
     mode), cached by those values (a continuation builds many models with the same ones)."""
     xs = tuple(d.xi_s for d in params.dampers)
-    key = (params.mode_numbers, params.s, xs, params.lock_in_mode)
+    key = (params.mode_numbers, params.s, xs, params.lock_in_mode,
+           params.residual_reference_mode)
     try:
         hit = _CACHE.get(key)
         hashable = True

@@ -5,6 +5,8 @@ The study block (strictly validated by :func:`parse_envelope_block`)::
     envelope:
       wind_speed: [1.0, 7.0]   # the band [m/s] (required); it is the study's wind-speed range
       mode_window: 3           # odd number of beam modes around each lock-in mode j (1..15)
+      window_centre: orbit     # orbit: the window centred on the lock-in orbit's frequency
+                               # (engine/orbit_window.py; it always holds j), lock_in: on j
       margin: 1.0              # lock-in range: omega_j -/+ margin x neighbour spacing
                                # (model/lock_in_modes.py), in [0.05, 3]
       grid_step: 0.002         # [m/s] spacing of the envelope.csv grid
@@ -36,8 +38,9 @@ import pandas as pd
 from conductor_cli.model.params import ParameterError
 from conductor_cli.study.ebm_report import EbmSettings, parse_ebm_block
 
-ENVELOPE_KEYS = ("wind_speed", "mode_window", "margin", "grid_step", "strain_limit",
-                 "weibull", "hours", "damage_limit")
+ENVELOPE_KEYS = ("wind_speed", "mode_window", "window_centre", "margin", "grid_step",
+                 "strain_limit", "weibull", "hours", "damage_limit")
+WINDOW_CENTRES = ("orbit", "lock_in")
 #: mode windows: odd, at most this many modes (cost grows as the cube of the basis)
 MAX_MODE_WINDOW = 15
 #: rows of the envelope grid (a 1-7 m/s band at the default step has 3001)
@@ -54,6 +57,7 @@ class EnvelopeSettings:
 
     wind_speed: tuple[float, float]
     mode_window: int = 3
+    window_centre: str = "orbit"
     margin: float = 1.0
     grid_step: float = DEFAULT_GRID_STEP
     strain_limit: float = DEFAULT_STRAIN_LIMIT
@@ -149,6 +153,11 @@ def parse_envelope_block(data: Any, ebm_block: Any = None) -> EnvelopeSettings:
     out: dict[str, Any] = {"wind_speed": _band(data["wind_speed"])}
     if "mode_window" in data:
         out["mode_window"] = _window(data["mode_window"])
+    if "window_centre" in data:
+        if data["window_centre"] not in WINDOW_CENTRES:
+            raise ParameterError("envelope.window_centre", "must be one of "
+                                 f"{', '.join(WINDOW_CENTRES)}; got {data['window_centre']!r}")
+        out["window_centre"] = data["window_centre"]
     if "margin" in data:
         from conductor_cli.model.lock_in_modes import MARGIN_LIMITS
 
@@ -186,7 +195,8 @@ def envelope_study(study):
                                                lock_in_mode=mode.j)
         lo, hi = max(mode.omega_s_range[0], band[0]), min(mode.omega_s_range[1], band[1])
         points.append(SweepPoint(index=n, values={"lock_in_mode": mode.j}, params=params,
-                                 omega_s_range=(lo, hi), csv=f"modes/{mode.j}.csv"))
+                                 omega_s_range=(lo, hi), csv=f"modes/{mode.j}.csv",
+                                 orbit_window=env.window_centre == "orbit"))
     return replace(study, sweep={"lock_in_mode": [m.j for m in modes]},
                    points=tuple(points)), modes
 
@@ -240,7 +250,7 @@ def envelope_compute(case, progress=None):
     from conductor_cli.model.equations import ConductorModel
 
     families = compute_families(case, progress=progress)
-    model = ConductorModel(case.params)
+    model = ConductorModel(families.params)  # the basis traced (a window re-centred on the orbit)
     branches = [_BranchWithClamp(b, model.S, model.iw, case.settings.harmonics)
                 for b in families]
     return _FamiliesWithClamp(families, branches)

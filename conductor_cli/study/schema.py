@@ -127,6 +127,7 @@ class SweepPoint:
     # None: the study's range and ``<label>.csv``
     omega_s_range: tuple[float, float] | None = None
     csv: str | None = None
+    orbit_window: bool = False  # the job re-centres its mode window on the orbit (envelope)
 
     @property
     def label(self) -> str:
@@ -192,7 +193,7 @@ class Study:
         return Case(params=point.params, omega_s_range=point.omega_s_range or self.omega_s_range,
                     settings=self.solver, start_omega_s=self.start_omega_s, axis=self.axis,
                     omega_s=self.fixed_omega_s, switch_branches=self.switch_branches,
-                    lens=self.axis_lens)
+                    lens=self.axis_lens, orbit_window=point.orbit_window)
 
     def resolved(self) -> dict[str, Any]:
         """The resolved study as plain JSON-serialisable data (for the manifest)."""

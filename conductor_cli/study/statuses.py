@@ -10,7 +10,9 @@ basis_unconverged   the discretisation is at its truncation on some orbit: the l
                     the edge of a mode window exceeds EDGE_MODE_RATIO_MAX of the lock-in mode
                     (engine.families.basis_check; a one-mode window and the full basis have
                     no edge mode and are checked in harmonics only; with residual modes the
-                    modes beyond are in the basis), or the compliance the basis misses at a
+                    modes beyond are in the basis and the edge content is for information
+                    only: the attachment error measures what they miss), or the compliance
+                    the basis misses at a
                     damper point moves it by more than DAMPER_ATTACHMENT_ERROR_MAX of its
                     motion at the stable orbits' frequencies
                     (families.damper_attachment_error: the omitted modes that a damper near
@@ -69,13 +71,16 @@ def honest_checks(data: pd.DataFrame, families: Mapping[str, Any] | None,
     if harmonic is not None and harmonic > HARMONIC_RATIO_MAX:
         out.append(("basis_unconverged", f"the last harmonic of the lock-in coordinate is "
                     f"{harmonic:.2g} of its first (> {HARMONIC_RATIO_MAX:g}): more harmonics"))
-    if edge is not None and edge > EDGE_MODE_RATIO_MAX:
+    # with residual modes the modes beyond the window are in the basis (condensed at the
+    # dampers, the only place they are coupled) and the attachment error below measures what
+    # they still miss: the edge content is then for information (docs/model.md Sec. 13)
+    if edge is not None and edge > EDGE_MODE_RATIO_MAX and not basis.get("residual_modes"):
         out.append(("basis_unconverged", f"edge mode(s) {basis.get('edge_modes')} of the "
                     f"window carry {edge:.2g} of the lock-in mode (> {EDGE_MODE_RATIO_MAX:g}):"
                     " widen the mode window"))
     error = basis.get("damper_attachment_error")
     if error is not None and error > DAMPER_ATTACHMENT_ERROR_MAX:
-        cure = ("the residual modes are exact at the lock-in mode's frequency only: widen "
+        cure = ("the residual modes are exact at their reference frequency only: widen "
                 "the mode window or narrow the range" if basis.get("residual_modes") else
                 "model.residual_modes: true adds the omitted modes")
         out.append(("basis_unconverged", f"the mode basis misses compliance at a damper point "
