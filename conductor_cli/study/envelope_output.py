@@ -184,6 +184,29 @@ def envelope_maximum(table: pd.DataFrame) -> pd.DataFrame:
 
 
 # -- mode statuses --------------------------------------------------------------------------
+def truncated_ends(frame: pd.DataFrame, omega_s_range: tuple[float, float],
+                   band: tuple[float, float]) -> list[tuple[float, float]]:
+    """(omega_s, y_max mm) of the largest stable orbit at each inner end of a mode's range
+    (not a band edge) whose amplitude exceeds TRUNCATION_FRACTION of the mode's largest
+    stable amplitude: where its lock-in goes on beyond the range."""
+    stable = frame["stable"].astype(str).str.lower().eq("true").to_numpy()
+    if not len(frame) or not stable.any():
+        return []
+    amp = frame["displacement_max"].to_numpy(float)
+    mm = (frame["amplitude_mm"].to_numpy(float) if "amplitude_mm" in frame
+          else np.full(len(frame), np.nan))
+    peak = float(np.nanmax(np.where(stable, amp, np.nan)))
+    ws = frame["omega_s"].to_numpy(float)
+    out = []
+    for end, edge in zip(omega_s_range, band, strict=True):
+        if abs(end - edge) <= 1e-9 * edge:
+            continue  # a band edge: the envelope stops there anyway
+        at_end = stable & (np.abs(ws - end) <= 1e-7 * end)
+        if np.any(at_end) and np.max(amp[at_end]) > TRUNCATION_FRACTION * peak:
+            out.append((float(end), float(np.max(mm[at_end]))))
+    return out
+
+
 def mode_status(entry: dict[str, Any], frame: pd.DataFrame | None,
                 omega_s_range: tuple[float, float], band: tuple[float, float]) -> str:
     """A mode's status (module docs)."""
@@ -192,17 +215,32 @@ def mode_status(entry: dict[str, Any], frame: pd.DataFrame | None,
     stable = frame["stable"].astype(str).str.lower().eq("true") if len(frame) else []
     if not len(frame) or not np.any(stable):
         return "no_stable_orbit" if entry.get("status") == "ok" else str(entry["status"])
-    amp = frame["displacement_max"].to_numpy(float)
-    peak = float(np.nanmax(np.where(stable, amp, np.nan)))
-    ws = frame["omega_s"].to_numpy(float)
-    lo, hi = omega_s_range
-    for end, edge in ((lo, band[0]), (hi, band[1])):
-        if abs(end - edge) <= 1e-9 * edge:
-            continue  # a band edge: the envelope stops there anyway
-        at_end = stable.to_numpy() & (np.abs(ws - end) <= 1e-7 * end)
-        if np.any(at_end) and np.max(amp[at_end]) > TRUNCATION_FRACTION * peak:
-            return "range_truncated"
+    if truncated_ends(frame, omega_s_range, band):
+        return "range_truncated"
     return str(entry.get("status", "ok"))
+
+
+def tail_below_envelope(j: int, ends: list[tuple[float, float]],
+                        speed_range: tuple[float, float], table: pd.DataFrame) -> bool:
+    """True when at each truncated end (V_end m/s, y_max mm) of mode j another mode has a
+    stable orbit at least as large at the grid speed nearest to V_end inside the mode's
+    ``speed_range``: the envelope maximum there does not rest on mode j, so the part of its
+    lock-in beyond the range (falling with the detuning) leaves the maximum as it is."""
+    if table is None or not len(table) or not ends:
+        return False
+    grid = np.unique(table["wind_speed"].to_numpy(float))
+    lo, hi = sorted(speed_range)
+    inside = grid[(grid >= lo - 1e-9) & (grid <= hi + 1e-9)]
+    if not inside.size:
+        return False
+    speeds = table["wind_speed"].to_numpy(float)
+    for v_end, end_mm in ends:
+        v = inside[np.argmin(np.abs(inside - v_end))]
+        rows = table.loc[np.abs(speeds - v) <= 1e-9]
+        others = pd.to_numeric(rows.loc[rows["mode"] != j, "y_max_mm"], errors="coerce")
+        if not others.notna().any() or float(others.max()) < end_mm:
+            return False
+    return True
 
 
 CLEAN_MODE_STATUSES = ("ok", "no_stable_orbit")
@@ -293,12 +331,27 @@ def envelope_summary(study, table, frames, entries, damage, bins, notes) -> dict
 
     env = study.envelope
     modes = []
+    max_ok = True  # the maximum rests on no mode's truncated end and no mode is unclean
     for point, entry in zip(study.points, entries, strict=True):
         j = int(point.values["lock_in_mode"])
-        status = mode_status(entry, frames.get(j), point.omega_s_range, study.omega_s_range)
-        modes.append({"j": j, "status": status, "csv": entry.get("csv"),
-                      "wind_speed": _speeds(study, point.omega_s_range),
-                      "reason": entry.get("reason", "")})
+        frame = frames.get(j)
+        status = mode_status(entry, frame, point.omega_s_range, study.omega_s_range)
+        speeds = _speeds(study, point.omega_s_range)
+        mode = {"j": j, "status": status, "csv": entry.get("csv"), "wind_speed": speeds,
+                "reason": entry.get("reason", "")}
+        window = ((entry.get("families") or {}).get("basis") or {}).get("orbit_window")
+        if window:
+            mode["window"] = window.get("window")
+        if status == "range_truncated":
+            ends = [(float(_speeds(study, (w, w))[0]), mm) for w, mm in
+                    truncated_ends(frame, point.omega_s_range, study.omega_s_range)]
+            mode["tail_below_envelope"] = tail_below_envelope(j, ends, tuple(speeds), table)
+            # the job's own status under the truncation: clean or not for the maximum
+            own = str(entry.get("status", "ok"))
+            max_ok &= mode["tail_below_envelope"] and own in CLEAN_MODE_STATUSES
+        else:
+            max_ok &= status in CLEAN_MODE_STATUSES
+        modes.append(mode)
     top = envelope_maximum(table)
     no_orbit = int((table["orbits"] == 0).sum())
     bad = [m for m in modes if m["status"] not in CLEAN_MODE_STATUSES]
@@ -306,10 +359,12 @@ def envelope_summary(study, table, frames, entries, damage, bins, notes) -> dict
     status = "ok" if not bad and not no_orbit else "incomplete"
     if any(m["status"] == "failed" for m in modes):
         status = "failed"
+    maximum = "ok" if max_ok and not no_orbit else status if status != "ok" else "incomplete"
     return {
-        "study": study.name, "status": status,
+        "study": study.name, "status": status, "maximum_status": maximum,
         "band_m_s": list(env.wind_speed), "grid_step_m_s": env.grid_step,
-        "mode_window": env.mode_window, "margin": env.margin,
+        "mode_window": env.mode_window, "window_centre": env.window_centre,
+        "margin": env.margin,
         "modes": modes, "modes_not_ok": [m["j"] for m in bad],
         "grid_speeds": int(table["wind_speed"].nunique()),
         "grid_speeds_without_stable_orbit": no_orbit,
@@ -326,6 +381,18 @@ def envelope_summary(study, table, frames, entries, damage, bins, notes) -> dict
         "screening": [v.lines() for v in screening_verdicts(study.physical.conductor)],
         "notes": [n for n in notes if n],
     }
+
+
+def _mode_list(js: list[int]) -> str:
+    """Mode numbers as runs: 27-30, 33, 40-41."""
+    runs, start = [], None
+    for k, j in enumerate(js):
+        if start is None:
+            start = j
+        if k + 1 == len(js) or js[k + 1] != j + 1:
+            runs.append(str(start) if start == j else f"{start}-{j}")
+            start = None
+    return ", ".join(runs)
 
 
 def _speeds(study, omega_s_range) -> list[float]:
@@ -350,7 +417,8 @@ def _max_row(top: pd.DataFrame, col: str, table: pd.DataFrame | None = None):
 
 def summary_lines(summary: dict[str, Any]) -> list[str]:
     """What the command prints after the run (from envelope.json)."""
-    lines = [f"envelope {summary['study']}: status {summary['status']}; "
+    lines = [f"envelope {summary['study']}: status {summary['status']} (maximum "
+             f"{summary.get('maximum_status', summary['status'])}); "
              f"{len(summary['modes'])} modes, {summary['grid_speeds']} wind speeds "
              f"{summary['band_m_s'][0]:g}..{summary['band_m_s'][1]:g} m/s "
              f"(step {summary['grid_step_m_s']:g})"]
@@ -366,7 +434,16 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
                  f"{summary['grid_speeds_with_orbits_of_several_modes']}); without a stable "
                  f"orbit: {summary['grid_speeds_without_stable_orbit']}")
     bad = [m for m in summary["modes"] if m["status"] not in CLEAN_MODE_STATUSES]
+    tails = [m["j"] for m in bad if m["status"] == "range_truncated"
+             and m.get("tail_below_envelope") and not m.get("reason")]
+    if tails:
+        lines.append(f"note: {len(tails)} modes lock in beyond their range below other modes' "
+                     f"orbits (range_truncated, tail below the envelope: the maximum stands, "
+                     f"the coexisting orbits beyond are not listed): "
+                     f"{_mode_list(tails)}")
     for m in bad:
+        if m["j"] in tails:
+            continue
         lines.append(f"warning: mode {m['j']}: {m['status']}"
                      + (f" ({m['reason']})" if m.get("reason") else ""))
     dmg = summary.get("fatigue")

@@ -54,7 +54,7 @@ def job_entry(study: Study, index: int, digest: str, spec: Mapping[str, Any]) ->
 
 
 CACHED_KEYS = ("elapsed_s", "cpu_s", "points", "branches", "bifurcations", "finished", "csv_sha256",
-               "status", "reason")
+               "status", "reason", "families")
 
 
 def reuse(entry: dict[str, Any], old: Mapping[str, Any]) -> None:
