@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from conductor_cli.engine.families import compute_families, lock_in_orbit_frequency
