@@ -319,26 +319,33 @@ def test_mode_status_flags_a_lock_in_cut_by_its_range():
 
 
 def test_a_truncated_tail_below_another_modes_orbit_leaves_the_maximum():
-    """truncated_ends gives each inner end's largest stable orbit (speed, y_max mm) above 10 %
-    of the peak; tail_below_envelope is True only when at every such end another mode has a
-    stable orbit at least as large at the nearest grid speed inside the range."""
+    """truncated_ends gives each inner end's largest stable orbit (speed, y_max mm, rising
+    towards the end) above 10 % of the peak; tail_below_envelope is True only when at every
+    such end the branch falls and another mode has a stable orbit at least as large at the
+    nearest grid speed inside the range."""
     from conductor_cli.study.envelope_output import tail_below_envelope, truncated_ends
 
     frame = pd.DataFrame({"omega_s": [100.0, 110.0, 120.0], "displacement_max": [1.0, 5.0, 2.0],
-                          "amplitude_mm": [3.0, 15.0, 6.0], "stable": [True, True, True]})
-    assert truncated_ends(frame, (100.0, 120.0), (90.0, 130.0)) == [(100.0, 3.0), (120.0, 6.0)]
-    assert truncated_ends(frame, (100.0, 120.0), (100.0, 130.0)) == [(120.0, 6.0)]
+                          "amplitude_mm": [3.0, 15.0, 6.0], "stable": [True, True, True],
+                          "branch": [0, 0, 0]})
+    assert truncated_ends(frame, (100.0, 120.0), (90.0, 130.0)) == [(100.0, 3.0, False),
+                                                                   (120.0, 6.0, False)]
+    assert truncated_ends(frame, (100.0, 120.0), (100.0, 130.0)) == [(120.0, 6.0, False)]
+    rising = frame.assign(displacement_max=[1.0, 5.0, 7.0], amplitude_mm=[3.0, 15.0, 21.0])
+    assert truncated_ends(rising, (100.0, 120.0), (100.0, 130.0)) == [(120.0, 21.0, True)]
     # a grid of 1.00, 1.01, ..., 1.05 m/s; mode 7 spans 1.00-1.05 and ends at 1.05 with 6 mm
     grid = np.round(np.arange(1.0, 1.0501, 0.01), 10)
     rows = [{"wind_speed": v, "mode": 7, "y_max_mm": 6.0} for v in grid]
     table = pd.DataFrame(rows + [{"wind_speed": 1.05, "mode": 8, "y_max_mm": 9.0}])
-    assert tail_below_envelope(7, [(1.05, 6.0)], (1.0, 1.05), table)
-    assert not tail_below_envelope(7, [(1.05, 6.0)], (1.0, 1.05),
+    assert tail_below_envelope(7, [(1.05, 6.0, False)], (1.0, 1.05), table)
+    assert not tail_below_envelope(7, [(1.05, 6.0, True)], (1.0, 1.05), table)  # rising
+    assert not tail_below_envelope(7, [(1.05, 6.0, False)], (1.0, 1.05),
                                    table.assign(y_max_mm=[6.0] * len(grid) + [5.0]))
     # both ends must be covered: nothing else at 1.00
-    assert not tail_below_envelope(7, [(1.0, 3.0), (1.05, 6.0)], (1.0, 1.05), table)
+    assert not tail_below_envelope(7, [(1.0, 3.0, False), (1.05, 6.0, False)], (1.0, 1.05),
+                                   table)
     # the grid speed nearest to the end inside the range (1.049 -> 1.04: no other mode)
-    assert not tail_below_envelope(7, [(1.049, 6.0)], (1.0, 1.049), table)
+    assert not tail_below_envelope(7, [(1.049, 6.0, False)], (1.0, 1.049), table)
 
 
 def test_the_command_prints_the_envelope_fatigue_and_screening(small_run, tmp_path):

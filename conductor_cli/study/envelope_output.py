@@ -185,10 +185,12 @@ def envelope_maximum(table: pd.DataFrame) -> pd.DataFrame:
 
 # -- mode statuses --------------------------------------------------------------------------
 def truncated_ends(frame: pd.DataFrame, omega_s_range: tuple[float, float],
-                   band: tuple[float, float]) -> list[tuple[float, float]]:
-    """(omega_s, y_max mm) of the largest stable orbit at each inner end of a mode's range
-    (not a band edge) whose amplitude exceeds TRUNCATION_FRACTION of the mode's largest
-    stable amplitude: where its lock-in goes on beyond the range."""
+                   band: tuple[float, float]) -> list[tuple[float, float, bool]]:
+    """(omega_s, y_max mm, growing) of the largest stable orbit at each inner end of a mode's
+    range (not a band edge) whose amplitude exceeds TRUNCATION_FRACTION of the mode's largest
+    stable amplitude: where its lock-in goes on beyond the range. ``growing``: that orbit's
+    branch rises towards the end (its stable neighbour on the branch, inside the range, is
+    smaller), so its continuation beyond the range may rise further."""
     stable = frame["stable"].astype(str).str.lower().eq("true").to_numpy()
     if not len(frame) or not stable.any():
         return []
@@ -203,8 +205,19 @@ def truncated_ends(frame: pd.DataFrame, omega_s_range: tuple[float, float],
             continue  # a band edge: the envelope stops there anyway
         at_end = stable & (np.abs(ws - end) <= 1e-7 * end)
         if np.any(at_end) and np.max(amp[at_end]) > TRUNCATION_FRACTION * peak:
-            out.append((float(end), float(np.max(mm[at_end]))))
+            k = int(np.flatnonzero(at_end)[np.argmax(amp[at_end])])
+            out.append((float(end), float(mm[k]), _rises_to_end(frame, k, stable, amp)))
     return out
+
+
+def _rises_to_end(frame: pd.DataFrame, k: int, stable: np.ndarray, amp: np.ndarray) -> bool:
+    """True when the branch point k (at a range end) is larger than its stable neighbour on
+    the same branch (or when it has none: nothing says it falls)."""
+    branch = frame["branch"].to_numpy() if "branch" in frame else np.zeros(len(frame))
+    for n in (k - 1, k + 1):
+        if 0 <= n < len(frame) and branch[n] == branch[k] and stable[n]:
+            return bool(amp[k] > amp[n])
+    return True
 
 
 def mode_status(entry: dict[str, Any], frame: pd.DataFrame | None,
@@ -222,10 +235,12 @@ def mode_status(entry: dict[str, Any], frame: pd.DataFrame | None,
 
 def tail_below_envelope(j: int, ends: list[tuple[float, float]],
                         speed_range: tuple[float, float], table: pd.DataFrame) -> bool:
-    """True when at each truncated end (V_end m/s, y_max mm) of mode j another mode has a
-    stable orbit at least as large at the grid speed nearest to V_end inside the mode's
-    ``speed_range``: the envelope maximum there does not rest on mode j, so the part of its
-    lock-in beyond the range (falling with the detuning) leaves the maximum as it is."""
+    """True when at each truncated end (V_end m/s, y_max mm, growing) of mode j the branch
+    falls towards the end and another mode has a stable orbit at least as large at the grid
+    speed nearest to V_end inside the mode's ``speed_range``: the envelope maximum there does
+    not rest on mode j, and the part of its lock-in beyond the range, falling, leaves the
+    maximum as it is. A branch rising towards an end is never below (with the calibrated
+    wake the lock-in families grow towards lower speeds: docs/engineering.md Sec. 8)."""
     if table is None or not len(table) or not ends:
         return False
     grid = np.unique(table["wind_speed"].to_numpy(float))
@@ -234,7 +249,9 @@ def tail_below_envelope(j: int, ends: list[tuple[float, float]],
     if not inside.size:
         return False
     speeds = table["wind_speed"].to_numpy(float)
-    for v_end, end_mm in ends:
+    for v_end, end_mm, growing in ends:
+        if growing:
+            return False  # its continuation beyond the end may rise above the others
         v = inside[np.argmin(np.abs(inside - v_end))]
         rows = table.loc[np.abs(speeds - v) <= 1e-9]
         others = pd.to_numeric(rows.loc[rows["mode"] != j, "y_max_mm"], errors="coerce")
@@ -343,7 +360,7 @@ def envelope_summary(study, table, frames, entries, damage, bins, notes) -> dict
         if window:
             mode["window"] = window.get("window")
         if status == "range_truncated":
-            ends = [(float(_speeds(study, (w, w))[0]), mm) for w, mm in
+            ends = [(float(_speeds(study, (w, w))[0]), mm, up) for w, mm, up in
                     truncated_ends(frame, point.omega_s_range, study.omega_s_range)]
             mode["tail_below_envelope"] = tail_below_envelope(j, ends, tuple(speeds), table)
             # the job's own status under the truncation: clean or not for the maximum
