@@ -121,7 +121,7 @@ def test_with_values_round_trips_through_value_for_every_key():
            "G": 0.2, "C_L0": 0.25, "lambda": 0.5, "beam_modes": 4, "lock_in_mode": 2,
            "time_scale": 10.0, "lift_reference_omega_s": 350.0,
            "self_damping": SelfDampingTerm(coefficient=1.0, exponent_y=2.5, exponent_f=5.0),
-           "residual_modes": True}
+           "residual_modes": True, "residual_reference_mode": 3}
     assert set(new) == set(DAMPER_KEYS + GLOBAL_KEYS)
     for key, value in new.items():
         changed = base.with_values({key: value})
@@ -163,8 +163,10 @@ def test_parse_key_reads_flat_and_dotted_keys():
 @pytest.mark.parametrize("value", [10**400, -(10**400), math.nan, math.inf, True, "1", None])
 def test_every_key_refuses_non_numbers_with_structured_fields(value):
     for key in DAMPER_KEYS + GLOBAL_KEYS:
-        if key in ("lift_reference_omega_s", "self_damping") and value is None:
-            continue  # null is allowed: the fixed-lift law, no self-damping term
+        if key in ("lift_reference_omega_s", "self_damping",
+                   "residual_reference_mode") and value is None:
+            continue  # null is allowed: the fixed-lift law, no self-damping term, the
+            # lock-in mode's frequency
         if key == "residual_modes" and value is True:
             continue  # a yes/no key: true is one of its two values
         with pytest.raises(ParameterError) as err:
