@@ -100,3 +100,49 @@ def test_residual_reference_mode_is_a_model_key_of_the_basis():
     assert "residual_reference_mode" not in ModelParams().to_dict()  # hashes unchanged
     with pytest.raises(ParameterError, match="residual_reference_mode"):
         ModelParams(beam_modes=(82, 83, 84), lock_in_mode=82, residual_reference_mode=85)
+
+
+def test_a_family_wider_than_its_window_is_traced_once_more_over_its_band():
+    """widened_case: above the attachment-error threshold, the window spans the stable
+    orbits' frequencies (nearest modes, plus h each side, j kept), the residual modes
+    referred to the band's middle; nothing when the error is small or the window would not
+    grow; at most MAX_WINDOW modes."""
+    from types import SimpleNamespace as NS
+
+    from conductor_cli.engine.case import Case
+    from conductor_cli.engine.orbit_window import MAX_WINDOW, widened_case
+    from conductor_cli.model.params import ModelParams
+
+    s = 8959.0
+    params = ModelParams(beam_modes=(105, 106, 107, 108), lock_in_mode=105, s=s,
+                         residual_modes=True, residual_reference_mode=107)
+    case = Case(params=params, omega_s_range=(4.0e6, 4.4e6))
+    record = {"requested_window": [104, 105, 106], "centre": 107, "window": [105, 106, 107, 108]}
+
+    def result(error, modes):
+        pts = [NS(floquet=NS(stable=True), observables=NS(omega=bare_frequency(i, s) * 1.001,
+                                                            amplitude=1.0)) for i in modes]
+        return (NS(points=pts),), error
+
+    def run(error, modes):
+        branches, err = result(error, modes)
+        return widened_case(case, _Result(branches, err), record, 0.05)
+
+    assert run(0.01, [106, 111]) is None  # good enough
+    wider, rec = run(2.2, [106, 111])
+    assert wider.params.mode_numbers == tuple(range(105, 113))
+    assert wider.params.residual_reference_mode == nearest_sine_mode(
+        0.5 * (bare_frequency(106, s) + bare_frequency(111, s)) * 1.001, s)
+    assert rec["first_window"] == [105, 106, 107, 108] and rec["first_attachment_error"] == 2.2
+    assert run(2.2, [106, 107]) is None  # the window would not grow
+    wide, _ = run(2.2, [100, 140])
+    assert len(wide.params.mode_numbers) == MAX_WINDOW and 105 in wide.params.mode_numbers
+
+
+class _Result(tuple):
+    """A Families stand-in: iterable branches and a basis record."""
+
+    def __new__(cls, branches, error):
+        out = super().__new__(cls, branches)
+        out.basis = {"damper_attachment_error": error}
+        return out

@@ -227,6 +227,10 @@ def edge_modes(params: ModelParams) -> tuple[int, ...]:
     return tuple(k for k in (0, len(modes) - 1) if k != params.lock_in_index)
 
 
+#: the damper attachment error above which a basis is not converged (status
+#: basis_unconverged, study/statuses.py; an orbit window is widened once above it). A chosen
+#: threshold: 5 % of the damper point's motion is about 10 % of the damper's power
+DAMPER_ATTACHMENT_ERROR_MAX = 0.05
 #: largest number of orbit frequencies the attachment error is evaluated at
 CHECK_FREQUENCIES_MAX = 25
 #: backbone seeds' Newton stops (Families._seed_abandon): an update this many times the
@@ -559,6 +563,13 @@ def compute_families(case: Case, progress: Progress | None = None) -> Families:
 
             case, record = orbit_centred_case(case)
         result = _FamilySearch(case, progress).run()
+        if record is not None:
+            from conductor_cli.engine.orbit_window import widened_case
+
+            wider = widened_case(case, result, record, DAMPER_ATTACHMENT_ERROR_MAX)
+            if wider is not None:
+                case, record = wider
+                result = _FamilySearch(case, progress).run()
         basis = result.basis if record is None else {**result.basis, "orbit_window": record}
         return replace(result, basis=basis, params=case.params)
 

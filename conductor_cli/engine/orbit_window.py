@@ -19,7 +19,11 @@ whose bare frequency is nearest to it, and uses the contiguous window
 
 (w the requested window size; it always holds j), with the residual modes (when on) taken
 at the bare frequency of c (``residual_reference_mode``), where their compliance is exact.
-When c = j this is the window around j, unchanged. Nondimensional frequencies throughout.
+When c = j this is the window around j, unchanged. A family's stable orbits can span more
+frequencies than that window (their frequency follows the shedding frequency off the
+coincidence): when the traced family's damper attachment error then exceeds its threshold,
+the job traces it once more in the window over the stable orbits' whole frequency band
+(:func:`widened_case`). Nondimensional frequencies throughout.
 """
 
 from __future__ import annotations
@@ -30,6 +34,8 @@ from typing import Any
 
 #: sine modes searched on each side of the root estimate of :func:`nearest_sine_mode`
 _NEIGHBOURS = 2
+#: most modes of a widened window (:func:`widened_case`; as envelope.mode_window's limit)
+MAX_WINDOW = 15
 
 
 def bare_frequency(i: int, s: float) -> float:
@@ -82,4 +88,48 @@ def orbit_centred_case(case) -> tuple[Any, dict[str, Any]]:
     return replace(case, params=params.with_values(changes), orbit_window=False), record
 
 
-__all__ = ["bare_frequency", "nearest_sine_mode", "orbit_centred_case", "orbit_window"]
+def stable_orbit_frequencies(result) -> list[float]:
+    """The response frequencies omega of the stable orbits (amplitude > 0) of a Families
+    result."""
+    return [float(p.observables.omega) for b in result for p in b.points
+            if p.floquet is not None and p.floquet.stable and p.observables.amplitude > 0]
+
+
+def widened_case(case, result, record: dict[str, Any], error_max: float):
+    """The second pass of an orbit window: when the first pass's damper attachment error
+    exceeds ``error_max`` (some stable orbit of the family vibrates near a mode the window
+    left out: the family's frequencies span more than the window), the window from the
+    stable orbits' lowest to their highest frequency, min(j, c_lo - h) .. max(j, c_hi + h)
+    (c_lo, c_hi the nearest sine modes), at most MAX_WINDOW modes (kept around the middle
+    of that band), with the residual modes referred to the mode nearest the band's middle.
+    (case, record) or None when the first pass is good enough or the window would not grow."""
+    error = (result.basis or {}).get("damper_attachment_error")
+    omegas = stable_orbit_frequencies(result)
+    if error is None or error <= error_max or not omegas or record.get("centre") is None:
+        return None
+    params = case.params
+    j, s = params.lock_in_mode, params.s
+    half = (len(record["requested_window"]) - 1) // 2
+    c_lo, c_hi = nearest_sine_mode(min(omegas), s), nearest_sine_mode(max(omegas), s)
+    middle = nearest_sine_mode(0.5 * (min(omegas) + max(omegas)), s)
+    lo, hi = max(1, min(j, c_lo - half)), max(j, c_hi + half)
+    if hi - lo + 1 > MAX_WINDOW:  # keep j and the middle of the band
+        lo = max(min(j, middle - MAX_WINDOW // 2), 1)
+        hi = lo + MAX_WINDOW - 1
+        if j > hi:
+            lo, hi = j - MAX_WINDOW + 1, j
+    window = tuple(range(lo, hi + 1))
+    if set(window) <= set(params.mode_numbers):
+        return None
+    if middle not in window:
+        middle = min(window, key=lambda i: abs(i - middle))
+    changes: dict[str, Any] = {"beam_modes": list(window)}
+    if params.residual_modes:
+        changes["residual_reference_mode"] = None if middle == j else middle
+    widened = {**record, "first_window": record["window"], "first_attachment_error": error,
+               "window": list(window), "widened_to_band": [min(omegas), max(omegas)]}
+    return replace(case, params=params.with_values(changes)), widened
+
+
+__all__ = ["bare_frequency", "nearest_sine_mode", "orbit_centred_case", "orbit_window",
+           "stable_orbit_frequencies", "widened_case"]

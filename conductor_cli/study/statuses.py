@@ -33,16 +33,19 @@ from typing import Any
 
 import pandas as pd
 
+from conductor_cli.engine.families import DAMPER_ATTACHMENT_ERROR_MAX
+
 HONEST_STATUSES = ("no_stable_orbit", "lock_in_not_found", "basis_unconverged",
                    "outside_law_range")
 #: finished jobs whose result is kept and shown but is not the whole answer
 NOT_OK_STATUSES = ("incomplete", *HONEST_STATUSES)
 HARMONIC_RATIO_MAX = 1e-3
 EDGE_MODE_RATIO_MAX = 1e-2
-# a chosen threshold: 5 % of the damper point's motion is about 10 % of the damper's power
-# (the Aster 570 one-mode window without residual modes: 11 % at 1 m/s, amplitude 16 % high;
-# with them below 0.7 % over the mode's own band, amplitude within 0.1 %)
-DAMPER_ATTACHMENT_ERROR_MAX = 0.05
+# the engine's threshold (engine/families.py: 5 % of the damper point's motion, about 10 %
+# of the damper's power; the Aster 570 one-mode window without residual modes: 11 % at
+# 1 m/s, amplitude 16 % high; with them below 0.7 % over the mode's own band, amplitude
+# within 0.1 %); an orbit window is widened once above it (engine/orbit_window.py):
+# DAMPER_ATTACHMENT_ERROR_MAX, imported above
 Y_OVER_D_LAW_MAX = 1.0  # without a narrower fit range of the wake
 
 
