@@ -273,7 +273,8 @@ def run_envelope(study, out_dir=None, *, jobs: int = 2, backend: str = "fork",
         js = [m.j for m in modes]
         print(f"envelope of {study.name}: {len(modes)} lock-in modes j = {js[0]}..{js[-1]} "
               f"over {study.envelope.wind_speed[0]:g}..{study.envelope.wind_speed[1]:g} m/s "
-              f"(windows of {study.envelope.mode_window} modes)")
+              f"(windows of {study.envelope.mode_window} modes centred on "
+              f"{'the lock-in orbit' if study.envelope.window_centre == 'orbit' else 'j'})")
     code = run_and_report(mode_study, out, jobs=jobs, backend=backend, scheduler=scheduler,
                           force=force, quiet=quiet, compute=envelope_compute, strict=strict,
                           live=live)
