@@ -8,9 +8,14 @@
 #   and axial stiffness or the wire modulus; the values below are ILLUSTRATIVE (no source):
 #   replace them with the manufacturer's data. EI = 40 N m^2 stands for EI_min, EA = 6.0e7 N,
 #   wire_modulus = 6.9e10 Pa.
-# * damper, wake, self-damping, wind distribution: as configs/aster570_350m_envelope.yaml
-#   (damper and Weibull ILLUSTRATIVE; the wake calibrated for Aster 570's D is used here in
-#   the same F_D, alpha_D per diameter: F = -56.27 / D, alpha = 1.0148 / D with D = 28.14 mm).
+# * damper: an ILLUSTRATIVE single-mass Stockbridge damper (no source; the published SDM
+#   damper of the Aster 570 envelope is sized for that conductor).
+# * basis: as configs/aster570_350m_envelope.yaml, 3-mode windows centred on each lock-in
+#   orbit's frequency with the residual modes of the other sine modes (docs/model.md
+#   sections 12-13).
+# * wake, self-damping, wind distribution: as configs/aster570_350m_envelope.yaml (Weibull
+#   ILLUSTRATIVE; the wake calibrated for Aster 570's D is used here in the same F_D,
+#   alpha_D per diameter: F = -56.27 / D, alpha = 1.0148 / D with D = 28.14 mm).
 study: drake_envelope
 description: ACSR Drake, 300 m, 20 % RTS, one damper at 1 m; lock-in envelope 1-3 m/s
 conductor:
@@ -29,6 +34,7 @@ model:
   C_L0: 0.3
   G: 0.005365
   self_damping: noiseux
+  residual_modes: true
 ebm:
   wind_law: cigre
   damping_law: noiseux
