@@ -7,8 +7,8 @@ j = 163, i.e. 0.2, 1.0 and 3.2 mode spacings (the spacing is about 1/j of the fr
 above j ~ 80 the orbit of mode j vibrates at the bare frequency of mode j + 1 ... j + 3.
 Those modes are then resonant and the dampers drive them; a window centred on j leaves them
 out (and no residual mode can stand for a resonant mode): measured at 3.0 m/s, the one-mode
-window is 18 % below the 9-mode one, at 6.0 m/s 13 % below and the 5-mode window centred on
-j 1 % off with an attachment error of 7 (docs/model.md Sec. 13).
+window is 18 % below the 9-mode one and at 6.0 m/s 13 % below 5 modes around j, which still
+leave an attachment error of 7 at j = 162 (docs/model.md Sec. 13).
 
 So the window follows the orbit: the job first finds the orbit's frequency omega_o (the
 largest stable backbone seed at the first lock-in start, :func:`families.lock_in_orbit_

@@ -233,7 +233,7 @@ def mode_status(entry: dict[str, Any], frame: pd.DataFrame | None,
     return str(entry.get("status", "ok"))
 
 
-def tail_below_envelope(j: int, ends: list[tuple[float, float]],
+def tail_below_envelope(j: int, ends: list[tuple[float, float, bool]],
                         speed_range: tuple[float, float], table: pd.DataFrame) -> bool:
     """True when at each truncated end (V_end m/s, y_max mm, growing) of mode j the branch
     falls towards the end and another mode has a stable orbit at least as large at the grid
@@ -376,7 +376,8 @@ def envelope_summary(study, table, frames, entries, damage, bins, notes) -> dict
     status = "ok" if not bad and not no_orbit else "incomplete"
     if any(m["status"] == "failed" for m in modes):
         status = "failed"
-    maximum = "ok" if max_ok and not no_orbit else status if status != "ok" else "incomplete"
+    maximum = ("ok" if max_ok and not no_orbit
+               else "failed" if status == "failed" else "incomplete")
     return {
         "study": study.name, "status": status, "maximum_status": maximum,
         "band_m_s": list(env.wind_speed), "grid_step_m_s": env.grid_step,
