@@ -146,3 +146,16 @@ class _Result(tuple):
         out = super().__new__(cls, branches)
         out.basis = {"damper_attachment_error": error}
         return out
+
+
+def test_without_a_stable_backbone_orbit_the_window_stays_around_j(aster_mode_82):
+    """With no wake forcing (F = 0) there is no backbone seed: lock_in_orbit_frequency is None
+    and orbit_centred_case keeps the window around j, saying why in its record."""
+    case = replace(aster_mode_82, params=aster_mode_82.params.with_values(F=0.0))
+    probe = replace(case, params=case.params.with_values(beam_modes=[82]), orbit_window=False)
+    assert lock_in_orbit_frequency(probe) is None
+    kept, record = orbit_centred_case(case)
+    assert kept.params.mode_numbers == case.params.mode_numbers == (81, 82, 83)
+    assert not kept.orbit_window
+    assert record["centre"] is None and record["orbit_omega"] is None
+    assert "kept around the lock-in mode" in record["reason"]
