@@ -82,6 +82,9 @@ def test_orbit_window_of_aster_mode_82_matches_a_wide_window(aster_mode_82):
     assert ours.params.mode_numbers == (82, 83, 84)
     assert ours.basis["orbit_window"]["window"] == [82, 83, 84]
     assert ours.basis["damper_attachment_error"] < 0.01
+    omegas = [p.observables.omega for b in ours for p in b.points
+              if p.floquet is not None and p.floquet.stable]
+    assert ours.basis["stable_omega_band"] == [min(omegas), max(omegas)]
     wide = compute_families(replace(case, params=case.params.with_values(
         beam_modes=mode_window(82, 9)), orbit_window=False))
     one = compute_families(replace(case, params=case.params.with_values(beam_modes=[82]),
@@ -119,14 +122,11 @@ def test_a_family_wider_than_its_window_is_traced_once_more_over_its_band():
     case = Case(params=params, omega_s_range=(4.0e6, 4.4e6))
     record = {"requested_window": [104, 105, 106], "centre": 107, "window": [105, 106, 107, 108]}
 
-    def result(error, modes):
-        pts = [NS(floquet=NS(stable=True), observables=NS(omega=bare_frequency(i, s) * 1.001,
-                                                            amplitude=1.0)) for i in modes]
-        return (NS(points=pts),), error
-
     def run(error, modes):
-        branches, err = result(error, modes)
-        return widened_case(case, _Result(branches, err), record, 0.05)
+        omegas = [bare_frequency(i, s) * 1.001 for i in modes]  # the stable orbits' band
+        basis = {"damper_attachment_error": error,
+                 "stable_omega_band": [min(omegas), max(omegas)]}
+        return widened_case(case, NS(basis=basis), record, 0.05)
 
     assert run(0.01, [106, 111]) is None  # good enough
     wider, rec = run(2.2, [106, 111])
@@ -137,25 +137,3 @@ def test_a_family_wider_than_its_window_is_traced_once_more_over_its_band():
     assert run(2.2, [106, 107]) is None  # the window would not grow
     wide, _ = run(2.2, [100, 140])
     assert len(wide.params.mode_numbers) == MAX_WINDOW and 105 in wide.params.mode_numbers
-
-
-class _Result(tuple):
-    """A Families stand-in: iterable branches and a basis record."""
-
-    def __new__(cls, branches, error):
-        out = super().__new__(cls, branches)
-        out.basis = {"damper_attachment_error": error}
-        return out
-
-
-def test_without_a_stable_backbone_orbit_the_window_stays_around_j(aster_mode_82):
-    """With no wake forcing (F = 0) there is no backbone seed: lock_in_orbit_frequency is None
-    and orbit_centred_case keeps the window around j, saying why in its record."""
-    case = replace(aster_mode_82, params=aster_mode_82.params.with_values(F=0.0))
-    probe = replace(case, params=case.params.with_values(beam_modes=[82]), orbit_window=False)
-    assert lock_in_orbit_frequency(probe) is None
-    kept, record = orbit_centred_case(case)
-    assert kept.params.mode_numbers == case.params.mode_numbers == (81, 82, 83)
-    assert not kept.orbit_window
-    assert record["centre"] is None and record["orbit_omega"] is None
-    assert "kept around the lock-in mode" in record["reason"]

@@ -289,6 +289,7 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
                      upper bound of max_theta |w|; None when there is no edge: a one-mode
                      window or the full basis; kept with residual modes, which condense the
                      omitted modes at the dampers only)
+    stable_omega_band  [lowest, highest] response frequency of the stable orbits (None: none)
     damper_compliance_share, damper_attachment_error  :func:`damper_compliance_share`
                      and :func:`damper_attachment_error` at the stable orbits' frequencies
                      (:func:`_check_frequencies`; all orbits when no stability is known)
@@ -325,6 +326,7 @@ def basis_check(problem: PeriodicOrbitProblem, branches: Sequence[Branch]) -> di
                 edge = max(edge, float(sizes[:-1].max() / sizes[-1]))
     band_omegas = _check_frequencies(omegas)
     return {"harmonic_ratio": harmonic, "edge_mode_ratio": edge,
+            "stable_omega_band": [min(omegas), max(omegas)] if omegas else None,
             "edge_modes": [params.mode_numbers[k] for k in edges],
             "own_band": list(band) if band is not None else None,
             "beyond_own_band": beyond if band is not None else None,
@@ -582,13 +584,11 @@ def lock_in_orbit_frequency(case: Case) -> float | None:
     with threadpool_limits(limits=1):
         search = _FamilySearch(case, None)
         starts = lock_in_starts(case.params, search.range, search_window=search.window)
-        seeds: list[tuple[OrbitPoint, float]] = []
-        for ladder in BACKBONE_LADDERS if starts else ():
-            seeds += search._backbone_seeds(starts[0], ladder, seeds)
-            stable = [p for p, _ in seeds if p.floquet is not None and p.floquet.stable]
-            if stable:
-                best = max(stable, key=lambda p: p.observables.amplitude)
-                return float(search.problem.hb.split(best.z)[1])
+        seeds = search._ladder_seeds(starts[0]) if starts else []
+        stable = [p for p, _ in seeds if p.floquet is not None and p.floquet.stable]
+        if stable:
+            best = max(stable, key=lambda p: p.observables.amplitude)
+            return float(search.problem.hb.split(best.z)[1])
     return None
 
 
@@ -775,11 +775,7 @@ class _FamilySearch:
         starts = lock_in_starts(self.problem.model.params, self.range,
                                 search_window=self.window)
         for k, ws in enumerate(starts):
-            seeds: list[tuple[OrbitPoint, float]] = []
-            for ladder in BACKBONE_LADDERS:  # the next ladder while none gave a stable orbit
-                if any(p.floquet is not None and p.floquet.stable for p, _ in seeds):
-                    break
-                seeds += self._backbone_seeds(ws, ladder, seeds)
+            seeds = self._ladder_seeds(ws)
             for point, amplitude in seeds:
                 if _on_existing_branch(self.problem, self.branches, point):
                     continue
@@ -803,6 +799,16 @@ class _FamilySearch:
                 self._time_integration_start(ws, kind="lock_in")
                 if self._has_stable_lock_in():
                     return
+
+    def _ladder_seeds(self, omega_s: float) -> list[tuple[OrbitPoint, float]]:
+        """The backbone seeds at omega_s of BACKBONE_LADDERS in turn, the next ladder only
+        while none so far gave a stable orbit."""
+        seeds: list[tuple[OrbitPoint, float]] = []
+        for ladder in BACKBONE_LADDERS:
+            if any(p.floquet is not None and p.floquet.stable for p, _ in seeds):
+                break
+            seeds += self._backbone_seeds(omega_s, ladder, seeds)
+        return seeds
 
     def _backbone_seeds(self, omega_s: float, ladder: Sequence[float],
                         known: Sequence[tuple[OrbitPoint, float]] = ()

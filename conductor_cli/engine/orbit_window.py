@@ -88,13 +88,6 @@ def orbit_centred_case(case) -> tuple[Any, dict[str, Any]]:
     return replace(case, params=params.with_values(changes), orbit_window=False), record
 
 
-def stable_orbit_frequencies(result) -> list[float]:
-    """The response frequencies omega of the stable orbits (amplitude > 0) of a Families
-    result."""
-    return [float(p.observables.omega) for b in result for p in b.points
-            if p.floquet is not None and p.floquet.stable and p.observables.amplitude > 0]
-
-
 def widened_case(case, result, record: dict[str, Any], error_max: float):
     """The second pass of an orbit window: when the first pass's damper attachment error
     exceeds ``error_max`` (some stable orbit of the family vibrates near a mode the window
@@ -102,16 +95,18 @@ def widened_case(case, result, record: dict[str, Any], error_max: float):
     stable orbits' lowest to their highest frequency, min(j, c_lo - h) .. max(j, c_hi + h)
     (c_lo, c_hi the nearest sine modes), at most MAX_WINDOW modes (kept around the middle
     of that band), with the residual modes referred to the mode nearest the band's middle.
+    The band and the error are the first pass's basis check (families.basis_check).
     (case, record) or None when the first pass is good enough or the window would not grow."""
-    error = (result.basis or {}).get("damper_attachment_error")
-    omegas = stable_orbit_frequencies(result)
-    if error is None or error <= error_max or not omegas or record.get("centre") is None:
+    basis = result.basis or {}
+    error, band = basis.get("damper_attachment_error"), basis.get("stable_omega_band")
+    if error is None or error <= error_max or not band or record.get("centre") is None:
         return None
+    low, high = band
     params = case.params
     j, s = params.lock_in_mode, params.s
     half = (len(record["requested_window"]) - 1) // 2
-    c_lo, c_hi = nearest_sine_mode(min(omegas), s), nearest_sine_mode(max(omegas), s)
-    middle = nearest_sine_mode(0.5 * (min(omegas) + max(omegas)), s)
+    c_lo, c_hi = nearest_sine_mode(low, s), nearest_sine_mode(high, s)
+    middle = nearest_sine_mode(0.5 * (low + high), s)
     lo, hi = max(1, min(j, c_lo - half)), max(j, c_hi + half)
     if hi - lo + 1 > MAX_WINDOW:  # keep j and the middle of the band
         lo = max(min(j, middle - MAX_WINDOW // 2), 1)
@@ -127,9 +122,9 @@ def widened_case(case, result, record: dict[str, Any], error_max: float):
     if params.residual_modes:
         changes["residual_reference_mode"] = None if middle == j else middle
     widened = {**record, "first_window": record["window"], "first_attachment_error": error,
-               "window": list(window), "widened_to_band": [min(omegas), max(omegas)]}
+               "window": list(window), "widened_to_band": [low, high]}
     return replace(case, params=params.with_values(changes)), widened
 
 
 __all__ = ["bare_frequency", "nearest_sine_mode", "orbit_centred_case", "orbit_window",
-           "stable_orbit_frequencies", "widened_case"]
+           "widened_case"]
