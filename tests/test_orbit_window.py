@@ -137,3 +137,16 @@ def test_a_family_wider_than_its_window_is_traced_once_more_over_its_band():
     assert run(2.2, [106, 107]) is None  # the window would not grow
     wide, _ = run(2.2, [100, 140])
     assert len(wide.params.mode_numbers) == MAX_WINDOW and 105 in wide.params.mode_numbers
+
+
+def test_without_a_stable_backbone_orbit_the_window_stays_around_j(aster_mode_82):
+    """With no wake forcing (F = 0) there is no backbone seed: lock_in_orbit_frequency is None
+    and orbit_centred_case keeps the window around j, saying why in its record."""
+    case = replace(aster_mode_82, params=aster_mode_82.params.with_values(F=0.0))
+    probe = replace(case, params=case.params.with_values(beam_modes=[82]), orbit_window=False)
+    assert lock_in_orbit_frequency(probe) is None
+    kept, record = orbit_centred_case(case)
+    assert kept.params.mode_numbers == case.params.mode_numbers == (81, 82, 83)
+    assert not kept.orbit_window
+    assert record["centre"] is None and record["orbit_omega"] is None
+    assert "kept around the lock-in mode" in record["reason"]
