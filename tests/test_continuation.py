@@ -227,6 +227,31 @@ def test_batched_expm_matches_scipy():
         assert np.max(np.abs(e - ref)) <= 1e-11 * np.max(np.abs(ref))
 
 
+@pytest.mark.parametrize("norm", [1e-6, 0.01, 0.07, 0.17, 0.3, 0.5, 2.0])
+def test_batched_expm_degree_follows_the_norm_at_rounding_accuracy(norm):
+    """The Taylor degree adapts to the scaled 1-norm (taylor_degree) and the Paterson-
+    Stockmeyer polynomial keeps exp(M) at rounding level against scipy's Pade expm."""
+    from math import factorial
+
+    from scipy.linalg import expm
+
+    from conductor_cli.engine.floquet import UNIT_ROUNDOFF, taylor_degree
+
+    rng = np.random.default_rng(3)
+    mats = rng.normal(size=(16, 24, 24))
+    mats *= norm / np.max(np.sum(np.abs(mats), axis=-2))
+    for m, e in zip(mats, batched_expm(mats), strict=True):
+        ref = expm(m)
+        assert np.max(np.abs(e - ref)) <= 1e-14 * np.max(np.abs(ref))
+    x = min(norm, 0.5)
+    m = taylor_degree(x)
+    tail = sum(x**k / factorial(k) for k in range(m + 1, m + 40))  # the omitted terms
+    assert tail <= UNIT_ROUNDOFF  # the bound holds for the scalar series
+    if m > 1:  # and m is the smallest degree whose bound does
+        assert x**m / factorial(m) > UNIT_ROUNDOFF
+    assert taylor_degree(0.5) == 14 and taylor_degree(0.07) < taylor_degree(0.17) < 14
+
+
 def test_fold_and_torus_are_located_and_confirmed_by_shooting(default_families):
     params, fams, _ = default_families
     model = ConductorModel(params)

@@ -17,6 +17,7 @@ orbit's own direction); its computed distance from 1 is reported as a confidence
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,20 +25,60 @@ import numpy as np
 _GAUSS = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
 
 
-def batched_expm(mats: np.ndarray, terms: int = 14) -> np.ndarray:
+#: float64 unit roundoff: the Taylor remainder bound of :func:`taylor_degree`
+UNIT_ROUNDOFF = 2.0**-53
+#: the most Taylor terms of :func:`batched_expm` (enough at the scaled norm 1/2)
+MAX_TAYLOR_TERMS = 14
+
+
+def taylor_degree(norm: float, max_terms: int = MAX_TAYLOR_TERMS) -> int:
+    """The smallest degree m (at most ``max_terms``) whose Taylor remainder of exp(X),
+    ||X||^(m+1) / (m+1)! / (1 - ||X|| / (m+2)) (a geometric bound on the tail), is below the
+    unit roundoff for ||X|| = ``norm`` <= 1/2: 14 at 1/2, 10 at 0.17, 8 at 0.07 (the Magnus
+    steps of a lock-in orbit have 1-norms 0.06-0.2)."""
+    for m in range(1, max_terms + 1):
+        tail = norm ** (m + 1) / math.factorial(m + 1) / (1.0 - norm / (m + 2))
+        if tail <= UNIT_ROUNDOFF:
+            return m
+    return max_terms
+
+
+def taylor_polynomial(X: np.ndarray, m: int) -> np.ndarray:
+    """sum_{k <= m} X^k / k! for a stack (..., n, n) by Paterson-Stockmeyer: with
+    s = ceil(sqrt(m)) and B_i = sum_{k < s} X^k / (i s + k)!, p = sum_i B_i (X^s)^i by
+    Horner in X^s; s - 1 + floor(m / s) matrix products instead of m - 1 (6 instead of 13 at
+    m = 14)."""
+    s = max(1, math.ceil(math.sqrt(m)))
+    powers = [np.broadcast_to(np.eye(X.shape[-1]), X.shape), X]
+    for _ in range(2, s + 1):
+        powers.append(powers[-1] @ X)
+    coef = [1.0 / math.factorial(k) for k in range(m + 1)]
+
+    def block(i: int) -> np.ndarray:
+        out = coef[i * s] * powers[0]
+        for k in range(1, min(s, m - i * s + 1)):
+            out = out + coef[i * s + k] * powers[k]
+        return out
+
+    r = m // s
+    result = block(r)
+    for i in range(r - 1, -1, -1):
+        result = result @ powers[s] + block(i)
+    return result
+
+
+def batched_expm(mats: np.ndarray, terms: int = MAX_TAYLOR_TERMS) -> np.ndarray:
     """exp(M) for a stack (m, n, n): scaling and squaring with a Taylor polynomial.
 
-    The common scaling 2^-k brings the largest 1-norm below 1/2; the truncation error of 14
-    terms is then below 0.5^15/15! ~ 2e-17 relative, i.e. rounding level.
+    The common scaling 2^-k brings the largest 1-norm below 1/2; the polynomial's degree is
+    the smallest whose remainder bound is below the unit roundoff at that norm
+    (:func:`taylor_degree`, at most ``terms``; 14 terms at 1/2 leave 0.5^15/15! ~ 2e-17
+    relative), evaluated by :func:`taylor_polynomial`.
     """
     norm = float(np.max(np.sum(np.abs(mats), axis=-2))) if mats.size else 0.0
     k = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
     X = mats / (2.0**k)
-    n = mats.shape[-1]
-    eye = np.eye(n)
-    result = eye + X / terms
-    for j in range(terms - 1, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...))
-        result = eye + (X @ result) / j
+    result = taylor_polynomial(X, taylor_degree(norm / 2.0**k, terms))
     for _ in range(k):
         result = result @ result
     return result
