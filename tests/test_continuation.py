@@ -379,3 +379,44 @@ def test_progress_reports_every_point_from_the_stepper():
         assert [e.points for e in mine] == list(range(2, len(b.points) + 1))
         assert [e.omega_s for e in mine] == [p.omega_s for p in b.points[1:]]
         assert all(e2.elapsed_s >= e1.elapsed_s for e1, e2 in zip(mine, mine[1:], strict=False))
+
+
+def test_larger_steps_outside_the_range_reach_the_same_branches_in_fewer_steps(monkeypatch):
+    """solver.step_max_outside: the envelope job of mode 2 on the small span of
+    tests/test_envelope.py, whose lock-in branch comes from a Hopf point outside the mode's
+    range and is traced there for hundreds of steps, gives the same branch with four times
+    the step before it meets the range (every orbit of one lies on the other, both ways), in
+    fewer steps; the setting is left out of the digest when unset."""
+    from dataclasses import replace
+
+    from conductor_cli.engine import stepper
+    from conductor_cli.engine.families import _on_existing_branch, compute_families
+    from conductor_cli.engine.problem import PeriodicOrbitProblem
+    from conductor_cli.engine.settings import SolverSettings
+    from conductor_cli.study.envelope import envelope_study
+    from conductor_cli.study.schema import parse_study
+    from tests.test_envelope import small_span
+
+    mode_study, modes = envelope_study(parse_study(small_span()))
+    assert modes[0].j == 2
+    case = mode_study.case(0)
+    steps = []
+    real = stepper._step
+    monkeypatch.setattr(stepper, "_step", lambda *a: steps.append(1) or real(*a))
+    runs = {}
+    for outside in (None, 2.0):
+        steps.clear()
+        settings = replace(case.settings, step_max_outside=outside)
+        runs[outside] = (compute_families(replace(case, settings=settings)), len(steps))
+    (base, n_base), (fast, n_fast) = runs[None], runs[2.0]
+    assert {s.kind for s in base.starts} == {"hopf"} and len(base) == len(fast) == 1
+    assert base.params == fast.params
+    problem = PeriodicOrbitProblem(ConductorModel(base.params), case.settings)
+    for ours, theirs in ((base, fast), (fast, base)):
+        points = [p for b in ours for p in b.points if p.bifurcation == ""]
+        assert len(points) > 100
+        assert all(_on_existing_branch(problem, list(theirs), p) for p in points)
+    assert n_fast < 0.8 * n_base
+    assert "step_max_outside" not in SolverSettings().to_dict()
+    assert SolverSettings.from_dict(SolverSettings(step_max_outside=2.0).to_dict()) == \
+        SolverSettings(step_max_outside=2.0)

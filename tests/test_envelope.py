@@ -123,6 +123,10 @@ def test_each_mode_equals_a_single_mode_wind_speed_run(small_run):
     single["model"] = {**single["model"], "beam_modes": record["window"], "lock_in_mode": 3}
     single["continuation"] = {"wind_speed": speeds}
     single["wind"] = {**single["wind"], "speed": 1.2}  # the envelope's lift reference: V_min
+    from conductor_cli.study.envelope import OUTSIDE_STEP_FACTOR
+
+    # the envelope's larger steps before a branch meets the mode's range
+    single["solver"] = {**single["solver"], "step_max_outside": OUTSIDE_STEP_FACTOR * 0.5}
     case = parse_study(single).case(0)
     ours = pd.read_csv(out / "modes/3.csv")
     theirs = pd.concat([b.data for b in compute_families(case)], ignore_index=True)

@@ -49,15 +49,16 @@ def taylor_polynomial(X: np.ndarray, m: int) -> np.ndarray:
     Horner in X^s; s - 1 + floor(m / s) matrix products instead of m - 1 (6 instead of 13 at
     m = 14)."""
     s = max(1, math.ceil(math.sqrt(m)))
-    powers = [np.broadcast_to(np.eye(X.shape[-1]), X.shape), X]
+    powers = [None, X]  # X^0 = I is added on the diagonal only
     for _ in range(2, s + 1):
         powers.append(powers[-1] @ X)
     coef = [1.0 / math.factorial(k) for k in range(m + 1)]
 
     def block(i: int) -> np.ndarray:
-        out = coef[i * s] * powers[0]
-        for k in range(1, min(s, m - i * s + 1)):
-            out = out + coef[i * s + k] * powers[k]
+        terms = range(1, min(s, m - i * s + 1))
+        out = (sum(coef[i * s + k] * powers[k] for k in terms) if len(terms)
+               else np.zeros_like(X))
+        np.einsum("...ii->...i", out)[...] += coef[i * s]
         return out
 
     r = m // s

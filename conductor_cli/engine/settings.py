@@ -55,6 +55,9 @@ class SolverSettings:
     step_initial     first pseudo-arclength step (in the scaled (omega_s, state) space)
     step_min         smallest step before a branch ends with status 'step_min'
     step_max         largest step
+    step_max_outside largest step while a branch has not yet met the omega_s range (a branch
+                     from a Hopf point outside it; its points there are not reported, only
+                     the located entry): null for step_max
     max_points       maximum number of points per branch
     newton_tol       corrector tolerance on the scaled residual and update
     newton_max_iter  corrector iterations before a step counts as failed
@@ -85,6 +88,9 @@ class SolverSettings:
                                 high=MAX_STEP)
     step_min: float = param(1e-6, "smallest step", low=0.0, open_low=True, high=MAX_STEP)
     step_max: float = param(0.5, "largest step", low=0.0, open_low=True, high=MAX_STEP)
+    step_max_outside: float | None = param(
+        None, "largest step before a branch meets the omega_s range (null: step_max)",
+        low=0.0, open_low=True, high=MAX_STEP, optional=True)
     max_points: int = param(2000, "most points per branch", low=2, high=MAX_POINTS,
                             integer=True)
     newton_tol: float = param(1e-10, "corrector tolerance", low=0.0, open_low=True,
@@ -130,7 +136,10 @@ class SolverSettings:
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        out = asdict(self)
+        if self.step_max_outside is None:  # only when set: other jobs' digests unchanged
+            del out["step_max_outside"]
+        return out
 
 
 SOLVER_KEYS = tuple(f.name for f in fields(SolverSettings))

@@ -123,15 +123,17 @@ def _step(problem: PeriodicOrbitProblem, prev: OrbitPoint, ds: float) -> _Step |
         rejected = True
 
 
-def _next_step_size(problem: PeriodicOrbitProblem, step: _Step) -> float:
+def _next_step_size(problem: PeriodicOrbitProblem, step: _Step, inside: bool = True) -> float:
     """Grow by 1.5 after <= 3 iterations (not right after a rejection), shrink by 0.6 after
-    >= 5."""
+    >= 5; at most step_max, or step_max_outside (when set) while the branch has not met the
+    range (``inside`` False)."""
     s = problem.settings
+    cap = s.step_max if inside or s.step_max_outside is None else s.step_max_outside
     if step.result.iterations <= 3 and not step.rejected:
-        return min(step.ds * 1.5, s.step_max)
+        return min(step.ds * 1.5, cap)
     if step.result.iterations >= 5:
-        return max(step.ds * 0.6, s.step_min)
-    return step.ds
+        return min(max(step.ds * 0.6, s.step_min), cap)
+    return min(step.ds, cap)
 
 
 def _hopf_end(problem: PeriodicOrbitProblem, u_prev: np.ndarray, u_new: np.ndarray):
@@ -220,8 +222,11 @@ def continue_periodic_orbits(
                 f"left the search window [{window[0]:g}, {window[1]:g}] at omega_s="
                 f"{u_new[-1]:.8g} without meeting the range"))
         enters = not inside and (_in(u_new[-1], rng) or _straddles(u_prev[-1], u_new[-1], rng))
+        # (a point outside the range is not reported: no multipliers, no span maximum; the
+        # entry completes the last one, _range_entry)
         new = problem.make_point(u_new, tangent=res.tangent, bordered_sign=res.bordered_sign,
-                                 iterations=res.iterations, with_floquet=inside or enters)
+                                 iterations=res.iterations, with_floquet=inside or enters,
+                                 span=inside or enters)
         # Hopf end: the lock-in first harmonic changes sign (amplitude through zero). The point
         # beyond is the same orbit family shifted by half a period, so events located on the
         # segment are real; they are kept if they lie before the zero crossing
@@ -269,7 +274,7 @@ def continue_periodic_orbits(
         else:
             count += 1
         prev = new
-        ds = _next_step_size(problem, step)
+        ds = _next_step_size(problem, step, inside)
 
 
 def _straddles(ws_a: float, ws_b: float, rng) -> bool:

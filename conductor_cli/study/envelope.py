@@ -21,7 +21,8 @@ through the sweep runner (:mod:`conductor_cli.study.runner`: fork pool, ``--jobs
 resume, ``--force``, progress counting modes): the base model with ``beam_modes`` the window
 around j, ``lock_in_mode: j``, and the wind-speed continuation over the mode's lock-in range
 (clipped to the band). The job of mode j is the job of the single-mode study with that model
-block and ``continuation.wind_speed`` over that range (``tests/test_envelope.py``). Outputs:
+block and ``continuation.wind_speed`` over that range and ``solver.step_max_outside`` at
+OUTSIDE_STEP_FACTOR x ``step_max`` unless set (``tests/test_envelope.py``). Outputs:
 :mod:`conductor_cli.study.envelope_output`.
 """
 
@@ -41,6 +42,12 @@ from conductor_cli.study.ebm_report import EbmSettings, parse_ebm_block
 ENVELOPE_KEYS = ("wind_speed", "mode_window", "window_centre", "margin", "grid_step",
                  "strain_limit", "weibull", "hours", "damage_limit")
 WINDOW_CENTRES = ("orbit", "lock_in")
+#: the envelope jobs' solver.step_max_outside when the study does not set it: this many times
+#: step_max. A branch from a Hopf point outside a mode's range is traced there at step_max
+#: for hundreds of points (measured on the Aster 570 envelope: at j = 60, 335 of 363 steps
+#: outside at step_max with 3 Newton iterations) that are never reported; the entry into
+#: the range is located exactly either way (docs/performance.md Sec. 8f)
+OUTSIDE_STEP_FACTOR = 4.0
 #: mode windows: odd, at most this many modes (cost grows as the cube of the basis)
 MAX_MODE_WINDOW = 15
 #: rows of the envelope grid (a 1-7 m/s band at the default step has 3001)
@@ -197,8 +204,11 @@ def envelope_study(study):
         points.append(SweepPoint(index=n, values={"lock_in_mode": mode.j}, params=params,
                                  omega_s_range=(lo, hi), csv=f"modes/{mode.j}.csv",
                                  orbit_window=env.window_centre == "orbit"))
+    solver = study.solver
+    if solver.step_max_outside is None:
+        solver = replace(solver, step_max_outside=OUTSIDE_STEP_FACTOR * solver.step_max)
     return replace(study, sweep={"lock_in_mode": [m.j for m in modes]},
-                   points=tuple(points)), modes
+                   points=tuple(points), solver=solver), modes
 
 
 class _BranchWithClamp:
