@@ -164,7 +164,10 @@ class WakeHarmonicBalance:
         norm = np.inf
         for _ in range(max_iter):
             R, J, _ = self.residual(c, nu, G, C_L0, B)
-            step = np.linalg.lstsq(J, -R, rcond=None)[0]
+            try:  # J is square (2H+1): LU, the least-squares step only where it is singular
+                step = np.linalg.solve(J, -R)
+            except np.linalg.LinAlgError:
+                step = np.linalg.lstsq(J, -R, rcond=None)[0]
             c = c + step
             if np.max(np.abs(step)) < 1e-13 * max(1.0, np.max(np.abs(c))):
                 norm = float(np.max(np.abs(self.residual(c, nu, G, C_L0, B)[0])))
