@@ -14,6 +14,8 @@ no numpy, scipy, pandas or matplotlib.
 
 from __future__ import annotations
 
+import os as _os
+import sys as _sys
 from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING
@@ -22,6 +24,17 @@ try:
     __version__ = version("conductor-vibration")
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
+
+# Bitwise-reproducible results on every backend: the engine runs single-threaded BLAS
+# (threadpool_limits(1) around every job), and OpenBLAS rounds differently when it starts
+# with several threads and is limited to one afterwards than when it starts with one
+# (measured: the Aster 570 envelope's modes 100-110 differed in the last printed digits
+# between the fork pool and dask workers, which start with OPENBLAS_NUM_THREADS=1;
+# docs/performance.md Sec. 8g). So BLAS starts with one thread, unless the user set a
+# number or numpy was loaded before this package (then it is too late).
+if "numpy" not in _sys.modules:
+    for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        _os.environ.setdefault(_name, "1")
 
 #: public name -> module that defines it
 _EXPORTS = {

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -475,3 +476,45 @@ def test_envelope_on_a_dask_local_cluster_writes_the_same_bytes(small_run, tmp_p
     assert "envelope.csv" in names and "modes/3.csv" in names
     for name in names:
         assert (tmp_path / "dask" / name).read_bytes() == (out / name).read_bytes(), name
+
+
+_MODE_100 = """
+import hashlib, sys
+import conductor_cli  # first, as the CLI and every worker import it
+import numpy as np
+from conductor_cli.study.envelope import envelope_compute, envelope_study
+from conductor_cli.study.schema import load_study
+mode_study, modes = envelope_study(load_study(sys.argv[1]))
+index = [m.j for m in modes].index(100)
+result = envelope_compute(mode_study.case(index))
+z = np.concatenate([p.z for b in result for p in b._branch.points])
+print(hashlib.sha256(z.tobytes()).hexdigest(), len(z))
+"""
+
+
+@pytest.mark.slow
+def test_an_aster_mode_has_the_same_bits_whatever_blas_threads_a_process_starts_with(
+        tmp_path):
+    """Mode 100 of the Aster 570 envelope over 3.70-3.76 m/s (a 6-mode window with residual
+    modes, thousands of BLAS calls) in two fresh processes, one started with
+    OPENBLAS_NUM_THREADS=1 (as dask workers are) and one without: the same bits of every
+    orbit. Before conductor_cli started BLAS single-threaded itself, they differed (and so
+    did the fork pool's CSVs and a dask cluster's, in their last digits; docs/performance.md
+    Sec. 8g)."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    data = yaml.safe_load((root / "configs" / "aster570_350m_envelope.yaml").read_text())
+    data["envelope"]["wind_speed"] = [3.70, 3.76]  # modes 100-103
+    path = tmp_path / "aster_band.yaml"
+    path.write_text(yaml.safe_dump(data))
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    runs = [subprocess.Popen([sys.executable, "-c", _MODE_100, str(path)], env=env, cwd=root,
+                             stdout=subprocess.PIPE, text=True)
+            for env in (base, {**base, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})]
+    out = [r.communicate()[0].split() for r in runs]
+    assert [r.returncode for r in runs] == [0, 0]
+    assert out[0] == out[1] and int(out[0][1]) > 1000
