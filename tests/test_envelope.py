@@ -518,3 +518,18 @@ def test_an_aster_mode_has_the_same_bits_whatever_blas_threads_a_process_starts_
     out = [r.communicate()[0].split() for r in runs]
     assert [r.returncode for r in runs] == [0, 0]
     assert out[0] == out[1] and int(out[0][1]) > 1000
+
+
+def test_envelope_jobs_take_larger_steps_outside_their_ranges_unless_set():
+    """envelope_study: solver.step_max_outside = OUTSIDE_STEP_FACTOR x step_max (at most
+    the settings' MAX_STEP) unless the study sets it."""
+    from conductor_cli.engine.settings import MAX_STEP
+    from conductor_cli.study.envelope import OUTSIDE_STEP_FACTOR
+
+    def outside(solver):
+        data = small_span(solver={"harmonics": 2, **solver})
+        return envelope_study(parse_study(data))[0].solver.step_max_outside
+
+    assert outside({}) == OUTSIDE_STEP_FACTOR * 0.5
+    assert outside({"step_max": 5.0}) == MAX_STEP
+    assert outside({"step_max_outside": 0.7}) == 0.7

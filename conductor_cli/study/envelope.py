@@ -206,7 +206,10 @@ def envelope_study(study):
                                  orbit_window=env.window_centre == "orbit"))
     solver = study.solver
     if solver.step_max_outside is None:
-        solver = replace(solver, step_max_outside=OUTSIDE_STEP_FACTOR * solver.step_max)
+        from conductor_cli.engine.settings import MAX_STEP
+
+        solver = replace(solver, step_max_outside=min(OUTSIDE_STEP_FACTOR * solver.step_max,
+                                                      MAX_STEP))
     return replace(study, sweep={"lock_in_mode": [m.j for m in modes]},
                    points=tuple(points), solver=solver), modes
 
