@@ -3,9 +3,10 @@
 The library's linear systems are small; on this 2-core machine OpenBLAS threads only add
 overhead, and under load they slow tiny factorisations by orders of magnitude
 (conductor_cli/families.py explains). Library entry points limit threads themselves; tests
-also call lower-level pieces directly, so the limit is set for the whole session. The
-package is imported before numpy so that OpenBLAS starts with one thread, as it does in the
-CLI and its workers (conductor_cli/__init__.py: the same bits on every backend).
+also call lower-level pieces directly, so the whole session runs single-threaded: the
+package is imported before numpy, so OpenBLAS starts with one thread, as in the CLI and its
+workers (conductor_cli/__init__.py: the same bits on every backend). The limit below acts
+only when a plugin loaded numpy first (then the start could not be set).
 """
 
 from threadpoolctl import threadpool_limits  # (it does not load numpy)

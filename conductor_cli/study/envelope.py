@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from conductor_cli.engine.settings import MAX_STEP
 from conductor_cli.model.params import ParameterError
 from conductor_cli.study.ebm_report import EbmSettings, parse_ebm_block
 
@@ -206,8 +207,6 @@ def envelope_study(study):
                                  orbit_window=env.window_centre == "orbit"))
     solver = study.solver
     if solver.step_max_outside is None:
-        from conductor_cli.engine.settings import MAX_STEP
-
         solver = replace(solver, step_max_outside=min(OUTSIDE_STEP_FACTOR * solver.step_max,
                                                       MAX_STEP))
     return replace(study, sweep={"lock_in_mode": [m.j for m in modes]},
