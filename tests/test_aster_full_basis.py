@@ -2,7 +2,9 @@
 self-damping, damper at 1 m) with the full basis 1..27 (bench/aster_convergence.py has
 N = 27 ... 200): the lock-in orbit of the shipped one-mode window, carried to 1..27 and
 corrected there, is the same orbit with the structured and the dense solver (1e-9), and the
-stability the problem reports equals the full monodromy's. (The amplitude is not compared with
+stability the problem reports equals the full monodromy's; with 1..40 the reduced stability
+method (a core of 4-8 exponents, the rest perturbed around the core's Floquet solutions)
+converges on this near-harmonic spectrum and equals the monodromy. (The amplitude is not compared with
 the window's: with the four-mode Stockbridge reduction of the study the 1..27 orbit is 2.5 %
 above the one-mode window's at this point, measured; docs/performance.md has the windows
 against the full basis for the earlier single illustrative damper.)
@@ -10,6 +12,7 @@ against the full basis for the earlier single illustrative damper.)
 
 from __future__ import annotations
 
+import functools
 import sys
 from pathlib import Path
 
@@ -38,15 +41,22 @@ def _embedded(window_point, window_model, model):
     return np.concatenate([C.ravel(), [window_point.omega]])
 
 
-@pytest.mark.slow
-def test_aster_full_basis_orbit_structured_equals_dense():
+@functools.cache
+def _window_point():
+    """The one-mode window's largest stable lock-in orbit and the window's model."""
     window = study_for([27])
     branch = next(b for b in compute_families(window.case()) if b.family == "lock-in")
     point = max((p for p in branch.points if p.floquet is not None and p.floquet.stable),
                 key=lambda p: p.observables.amplitude)
+    return point, ConductorModel(window.case().params)
+
+
+@pytest.mark.slow
+def test_aster_full_basis_orbit_structured_equals_dense():
+    point, window_model = _window_point()
     full = study_for(27).case()
     model = ConductorModel(full.params)
-    z0 = _embedded(point, ConductorModel(window.case().params), model)
+    z0 = _embedded(point, window_model, model)
     orbits = {}
     for name in ("dense", "structured"):
         problem = PeriodicOrbitProblem(model, SolverSettings(linear_solver=name))
@@ -62,3 +72,34 @@ def test_aster_full_basis_orbit_structured_equals_dense():
     mono = dense.monodromy_floquet(zd, point.omega_s)
     assert auto.stable == mono.stable
     assert abs(auto.floquet_max - mono.floquet_max) < 1e-6
+
+
+@pytest.mark.slow
+def test_aster_reduced_stability_converges_and_equals_the_monodromy():
+    """1..40 (80 of the 92 multipliers within 0.5 % of the unit circle, each coupled to the
+    wake): the plain second order left 66 exponents uncertified and was 2e-6 off; around the
+    core's Floquet solutions the method converges with a small core and every band
+    multiplier (0.9 < |mu| < 1.1) of either method lies within 1e-6 of one of the other's
+    (measured 7e-9), the trivial one within 1e-7 of 1."""
+    from conductor_cli.engine.reduced_floquet import ReducedFloquetResult
+
+    point, window_model = _window_point()
+    case = study_for(40).case()
+    model = ConductorModel(case.params)
+    problem = PeriodicOrbitProblem(model, case.settings)
+    z, ok, _ = problem.correct_fixed(_embedded(point, window_model, model), point.omega_s,
+                                     max_iter=30)
+    assert ok
+    red = problem.floquet(z, point.omega_s)
+    assert isinstance(red, ReducedFloquetResult) and red.converged
+    assert int(red.core.sum()) <= 8
+    assert red.predicted_error < 1e-7 and red.coupling_error < 1e-7
+    mono = problem.monodromy_floquet(z, point.omega_s)
+    assert red.stable == mono.stable
+    assert red.trivial_multiplier_error < 1e-7
+    worst = 0.0
+    for a, b in ((red, mono), (mono, red)):
+        band = a.nontrivial[(np.abs(a.nontrivial) > 0.9) & (np.abs(a.nontrivial) < 1.1)]
+        assert band.size >= 60
+        worst = max(worst, max(float(np.min(np.abs(b.nontrivial - mu))) for mu in band))
+    assert worst < 1e-6

@@ -202,3 +202,89 @@ def test_a_reduced_failure_with_many_uncertified_multipliers_takes_the_monodromy
     assert _hill_would_refine_many(result(np.array([True] * n + [True, False])))
     assert not _hill_would_refine_many(result(np.array([True] * (n - 1) + [False, True,
                                                                             False])))
+
+
+class _CosineCoupling:
+    """M_1 = M_-1 = [[0, eps], [eps, g]]: y' = (diag(lam) + 2 cos(omega t) M_1) y, the second
+    exponent (the core) modulated at order one (g), coupled to the first by eps."""
+
+    count = 1
+
+    def __init__(self, eps: float, g: float):
+        self.M1 = np.array([[0.0, eps], [eps, g]], dtype=complex)
+
+    def matrix(self, i, negative=False, rows=slice(None), cols=slice(None)):
+        return self.M1[rows][:, cols]
+
+
+def test_floquet_core_second_order_is_exact_to_fourth_order_in_the_coupling():
+    """A strongly modulated core (one exponent, modulation g = 3 at omega = 7: its Floquet
+    solution exp(2 g sin(omega t) / omega) varies by a factor 2.4) coupled by eps to a weak
+    exponent: the weak multiplier around the core's Floquet solution has an O(eps^4) error
+    against the full monodromy (halving eps divides it by 16), the core multiplier too; the
+    plain second order around the averaged exponents is off at O(eps^2) (divided by 4)."""
+    from conductor_cli.engine.floquet import magnus_monodromy
+    from conductor_cli.engine.floquet_perturbation import pair_terms
+    from conductor_cli.engine.reduced_floquet import core_coupling
+
+    lam = np.array([-0.05 + 1.3j, -0.1 - 0.4j])
+    omega, g = 7.0, 3.0
+    period = 2 * np.pi / omega
+    core = np.array([False, True])
+    errors = {"core_weak": [], "core_core": [], "plain_weak": []}
+    for eps in (0.04, 0.02):
+        M = _CosineCoupling(eps, g)
+
+        def jac(t, M=M):
+            return np.diag(lam)[None] + 2 * np.cos(omega * t)[:, None, None] * M.M1[None]
+
+        exact = np.linalg.eigvals(magnus_monodromy(jac, period, 4096))
+        weak, strong = (exact[np.argmin(np.abs(exact - np.exp(lam[i] * period)))]
+                        for i in (0, 1))
+        cc = core_coupling(lam, M, core, omega, 512)
+        mu_weak = np.exp((lam[0] + cc.shift_other[0]) * period)
+        mu_core = cc.mu[0] * np.exp(cc.shift_core[0] * period)
+        plain = pair_terms(lam, M, omega, period, negligible=0.0)
+        mu_plain = np.exp((lam[0] + plain.correction(np.array([0]), np.array([1]))[0])
+                          * period)
+        errors["core_weak"].append(abs(mu_weak - weak))
+        errors["core_core"].append(abs(mu_core - strong))
+        errors["plain_weak"].append(abs(mu_plain - weak))
+    for key in ("core_weak", "core_core"):
+        assert errors[key][0] / errors[key][1] == pytest.approx(16.0, rel=0.1), errors
+    assert errors["plain_weak"][0] / errors["plain_weak"][1] == pytest.approx(4.0, rel=0.1)
+    assert errors["core_weak"][0] < 1e-2 * errors["plain_weak"][0]
+
+
+def test_floquet_core_with_a_constant_core_is_the_plain_second_order():
+    """With no time dependence inside the core (M_k[K, K] = 0) its Floquet solutions are
+    constant and the core-coupling terms equal the plain pair terms (random 6-state system,
+    two core exponents)."""
+    from conductor_cli.engine.floquet_perturbation import pair_terms
+    from conductor_cli.engine.reduced_floquet import core_coupling
+
+    rng = np.random.default_rng(3)
+    n, omega = 6, 5.0
+    lam = -0.05 * rng.random(n) + 1j * rng.normal(0, 3, n)
+    core = np.zeros(n, dtype=bool)
+    core[[1, 4]] = True
+
+    class Random:
+        count = 2
+        mats = [0.05 * (rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n)))
+                for _ in range(4)]
+        for m in mats:
+            m[np.ix_(core, core)] = 0.0
+
+        def matrix(self, i, negative=False, rows=slice(None), cols=slice(None)):
+            return self.mats[2 * i + int(negative)][rows][:, cols]
+
+    M = Random()
+    period = 2 * np.pi / omega
+    cc = core_coupling(lam, M, core, omega, 256)
+    plain = pair_terms(lam, M, omega, period, negligible=0.0)
+    K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
+    order = np.argsort(np.abs(cc.mu - np.exp(lam[K] * period)[:, None]).argmin(axis=0))
+    assert np.allclose(cc.mu[order], np.exp(lam[K] * period), rtol=1e-12, atol=0)
+    assert np.allclose(cc.shift_other, plain.correction(W, K), rtol=1e-9, atol=1e-13)
+    assert np.allclose(cc.shift_core[order], plain.correction(K, W), rtol=1e-9, atol=1e-13)

@@ -110,6 +110,31 @@ def magnus_monodromy(
     return product
 
 
+def magnus_factors(jacobian_at, period: float, steps: int) -> np.ndarray:
+    """The step propagators expm(Omega_k), k = 0..steps-1, of the fourth-order Magnus
+    integrator of the module docstring: a stack (steps, n, n)."""
+    h = period / steps
+    t0 = h * np.arange(steps)
+    A = jacobian_at((t0[:, None] + h * _GAUSS[None, :]).ravel())
+    n = A.shape[-1]
+    A = A.reshape(steps, 2, n, n)
+    A1, A2 = A[:, 0], A[:, 1]
+    return batched_expm(0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * (A2 @ A1 - A1 @ A2))
+
+
+def magnus_propagators(jacobian_at, period: float, steps: int) -> np.ndarray:
+    """Phi(t_k) at the step boundaries t_k = k period / steps, k = 0..steps (Phi(0) = I,
+    Phi(period) the monodromy), by the fourth-order Magnus integrator: a stack
+    (steps + 1, n, n). For small n (a reduced core) the sequential prefix products cost
+    little; the monodromy alone is :func:`magnus_monodromy`."""
+    factors = magnus_factors(jacobian_at, period, steps)
+    out = np.empty((steps + 1,) + factors.shape[1:], dtype=factors.dtype)
+    out[0] = np.eye(factors.shape[-1])
+    for k in range(steps):
+        out[k + 1] = factors[k] @ out[k]
+    return out
+
+
 def ordered_product(factors: np.ndarray) -> np.ndarray:
     """F_{m-1} @ ... @ F_1 @ F_0 for a stack (m, n, n), by pairwise reduction."""
     mats = factors

@@ -227,6 +227,59 @@ def second_order(lam: np.ndarray, M: EigenbasisHarmonics, omega: float, period: 
     return PerturbedExponents(lam, full_corr, full_ratio, estimate)
 
 
+@dataclass(frozen=True)
+class PairTerms:
+    """The second-order terms of :func:`second_order` pair by pair, summed over harmonics:
+
+        total[c, c']  sum_{k != 0} M_-k[c, c'] M_k[c', c] / (lambda_c - lambda_c' + i k omega)
+        ratio[c, c']  max_k sqrt(|M_-k[c, c'] M_k[c', c]|) / |lambda_c - lambda_c' + i k omega|
+
+    (2d, 2d) each, so the correction of c from any subset of intermediates is a row sum."""
+
+    total: np.ndarray
+    ratio: np.ndarray
+
+    def correction(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Second-order term of each exponent in ``rows`` from the intermediates ``cols``."""
+        return self.total[np.ix_(rows, cols)].sum(axis=1)
+
+    def largest_ratio(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Largest coupling / denominator of each exponent in ``rows`` into ``cols``."""
+        if cols.size == 0:
+            return np.zeros(rows.size)
+        return self.ratio[np.ix_(rows, cols)].max(axis=1)
+
+
+def pair_terms(lam: np.ndarray, M: EigenbasisHarmonics, omega: float, period: float,
+               negligible: float = 1e-15) -> PairTerms:
+    """:class:`PairTerms` of the exponents lam (2d,) with the eigenbasis harmonics M; a
+    harmonic is skipped by the bound of :func:`second_order`. A pair with a zero gap (an
+    exponent and its own copy) gets ratio inf and total 0."""
+    n = lam.size
+    total = np.zeros((n, n), dtype=complex)
+    ratio2 = np.zeros((n, n))
+    diff = lam[:, None] - lam[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for i in range(M.count):
+            k = (i + 1) * omega
+            pos, neg = M.matrix(i), M.matrix(i, True)
+            bound = float(np.max(np.abs(pos)) * np.max(np.abs(neg)))
+            gap_min = min(float(np.min(np.abs(diff + 1j * k))),
+                          float(np.min(np.abs(diff - 1j * k))))
+            if (negligible > 0 and gap_min > 0 and bound * n / gap_min * period
+                    < negligible and np.sqrt(bound) / gap_min < 1e-8):
+                continue
+            for num, sign in ((neg * pos.T, 1.0), (pos * neg.T, -1.0)):
+                gap = diff + 1j * (sign * k)
+                term = num / gap
+                total += term
+                np.maximum(ratio2, np.abs(term / gap), out=ratio2)
+    bad = ~np.isfinite(total) | ~np.isfinite(ratio2)
+    total[bad] = 0.0
+    ratio2[bad] = np.inf
+    return PairTerms(total, np.sqrt(ratio2))
+
+
 def perturbed_exponents(hb: HarmonicBalance, C: np.ndarray, omega: float, omega_s: float,
                         averaged: np.ndarray, above: float = 0.0
                         ) -> tuple[PerturbedExponents, np.ndarray]:

@@ -1,5 +1,6 @@
-"""Floquet multipliers for many beam modes: second-order perturbation of the averaged Jacobian
-for the weakly time-dependent exponents, a monodromy of the reduced system for the others.
+"""Floquet multipliers for many beam modes: the strongly modulated exponents (a core) by a
+reduced monodromy, every other one by second-order perturbation around the averaged Jacobian
+and the core's own Floquet solutions.
 
 Derivation: docs/continuation.md, section 9b. In the eigenbasis of the averaged Jacobian
 ``A_c = V diag(lambda_c) V^-1`` the variational equation reads
@@ -8,25 +9,43 @@ Derivation: docs/continuation.md, section 9b. In the eigenbasis of the averaged 
 
 (floquet_perturbation.py). The exponents split into
 
-* F, those whose second-order series converges (``ratio < ratio_tol``) with a negligible
-  next term (``estimate < estimate_tol``): their multiplier is ``exp((lambda_c + second-order
-  term) T)``;
-* S, the rest (closed under conjugation; with the prediction that stands for the exact
-  exponent 0): typically the lock-in mode and the wake, strongly modulated along the orbit.
-  Their multipliers are the eigenvalues of the monodromy of the reduced system
-  ``y_S' = (diag(lambda_S) + sum_k M_k[S, S] e^{i k omega t}) y_S`` (fourth-order Magnus,
-  floquet.py), of dimension |S| instead of 2d.
+* the core K: those coupled to another by a ratio ``>= ratio_tol`` (the perturbation series
+  does not converge there: typically the lock-in mode and the wake, strongly modulated along
+  the orbit), the one whose copy lambda + i k omega is nearest 0 (it stands for the orbit's
+  own direction), closed under conjugation, and any exponent the perturbation below does not
+  certify. The core's monodromy, of dimension |K|, comes from the Magnus integrator with the
+  propagators ``Phi_K(t)`` kept at the step boundaries; its eigen-decomposition
+  ``Phi_K(T) = W diag(mu_K) W^-1``, ``beta = log(mu_K) / T``, gives the core's Floquet
+  solutions ``Y(t) = Phi_K(t) W e^{-beta t}`` (periodic: ``Y(T) = Y(0) = W``).
+* the others, W. In the coordinates ``(v, y_W)``, ``y_K = Y(t) v``, the core is diagonal and
+  constant (``v' = diag(beta) v``) and is coupled to W by the periodic matrices
+  ``G(t) = Y(t)^-1 P_KW(t)`` and ``H(t) = P_WK(t) Y(t)`` (P the time-dependent part of the
+  equation above; w = omega). Second-order perturbation in these coordinates gives, for c in W,
 
-What the reduction leaves out is the coupling of S with F; its second-order size
+      lambda_c + sum_{c' in W, k != 0} M_-k[c, c'] M_k[c', c] / (lambda_c - lambda_c' + i k w)
+               + sum_{j in K, k} H_-k[c, j] G_k[j, c] / (lambda_c - beta_j + i k w)
 
-    coupling_s = T |sum_{k != 0, f in F} M_-k[s, f] M_k[f, s] / (lambda_s - lambda_f + i k omega)|
+  and, for a core exponent, ``beta_j + sum_{c in W} sum_k G_-k[j, c] H_k[c, j] /
+  (beta_j - lambda_c + i k omega)`` (G_k, H_k the harmonics of G, H over the Magnus grid;
+  k = 0 included: the core's Floquet solutions vary along the orbit).
 
-is reported (``coupling_error``). ``converged`` is False (the caller then uses another
-method) when |S| exceeds ``max_core``, or the coupling exceeds ``coupling_tol``.
+Unlike the plain second order around the averaged Jacobian (``second_order``), the core
+enters as its exact Floquet solutions, not as exponents of the average: a weak mode coupled
+to the wake through the strongly modulated wake is right to second order in its own coupling
+whatever the wake's modulation (a real span's near-harmonic spectrum: docs/performance.md
+section 6).
 
-Cost per orbit: the dense eigenproblem of the 2d-square A_c (O(d^3), a small constant: one
-instead of a Magnus product of ``floquet_steps`` exponentials), the harmonics and the
-second-order sums O(H d^2 K), the reduced monodromy O(steps |S|^3).
+Each perturbed exponent gets the size of its next term, ``estimate = T |second-order term|
+ratio`` (ratio its largest coupling / denominator, in |mu| / |mu|). An exponent with
+``ratio >= ratio_tol``, or with ``estimate >= estimate_tol`` and |mu| > 0.5, joins the core,
+and the split is made again (at most ``max_rounds``). ``converged`` is False (the caller then
+uses another method) when the core exceeds ``max_core`` or the rounds end with such
+exponents left; multipliers with |mu| <= 0.5 need only the ratio (their error cannot bring
+them to the unit circle).
+
+Cost per orbit: the dense eigenproblem of the 2d-square A_c (O(d^3), a small constant), the
+second-order pair terms O(H d^2 K), the core's Magnus product O(steps |K|^3) and the
+core-coupling harmonics O(steps |K| d).
 """
 
 from __future__ import annotations
@@ -35,23 +54,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conductor_cli.engine.floquet import FloquetResult, floquet_from_monodromy, magnus_monodromy
+from conductor_cli.engine.floquet import FloquetResult, magnus_propagators
 from conductor_cli.engine.floquet_perturbation import (
     EigenbasisHarmonics,
+    PairTerms,
     eigenbasis_harmonics,
-    second_order,
+    pair_terms,
 )
 from conductor_cli.engine.harmonic_balance import HarmonicBalance
 from conductor_cli.engine.hill_floquet import averaged_jacobian
+
+#: a multiplier within this of 1 is a candidate for the trivial one (floquet.py's ``near``)
+TRIVIAL_NEAR = 1e-3
+#: perturbed multipliers at most this large in modulus need only a convergent series
+SMALL_MULTIPLIER = 0.5
 
 
 @dataclass(frozen=True)
 class ReducedFloquetResult(FloquetResult):
     """:class:`FloquetResult` plus what the reduction did.
 
-    core             mask over ``multipliers``: from the reduced monodromy (else perturbed)
-    converged        |S| <= max_core and the left-out coupling below coupling_tol
-    coupling_error   largest second-order coupling of S with F (in |mu| / |mu|)
+    core             mask over ``multipliers``: from the core's monodromy (else perturbed)
+    converged        every multiplier accounted for to the tolerances (module docstring)
+    coupling_error   largest estimate of the terms left out of the core multipliers with
+                     |mu| > 0.5 (their coupling with the perturbed ones, in |mu| / |mu|)
     predicted_error  largest estimate of the neglected terms of the perturbed multipliers
                      with |mu| > 0.5
     """
@@ -64,53 +90,171 @@ class ReducedFloquetResult(FloquetResult):
 
 def core_set(lam: np.ndarray, ratio: np.ndarray, estimate: np.ndarray, omega: float,
              ratio_tol: float, estimate_tol: float) -> np.ndarray:
-    """Mask of S: the exponents the perturbation does not certify, the one whose copy
-    lambda + i k omega is nearest 0 (it stands for the orbit's own direction), closed under
-    conjugation."""
+    """Mask of the exponents the plain perturbation does not certify (``ratio >= ratio_tol``
+    or ``estimate >= estimate_tol``), with the one whose copy lambda + i k omega is nearest
+    0 (it stands for the orbit's own direction), closed under conjugation."""
     core = ~((ratio < ratio_tol) & (estimate < estimate_tol))
     k = np.round(lam.imag / omega)
     core[int(np.argmin(np.abs(lam - 1j * k * omega)))] = True
-    partner = np.abs(lam[:, None] - np.conj(lam)[None, :])
-    for c in np.nonzero(core)[0]:
-        core[int(np.argmin(partner[c]))] = True
-    return core
+    return conjugate_closure(lam, core)
 
 
-def _coupling(lam, M: EigenbasisHarmonics, core, omega):
-    """Second-order coupling of each s in S with F (module docstring), without the T."""
-    S, F = np.nonzero(core)[0], np.nonzero(~core)[0]
-    out = np.zeros(S.size, dtype=complex)
-    diff = lam[S, None] - lam[None, F]
-    for i in range(M.count):
-        pos_sf, neg_sf = M.matrix(i, rows=S)[:, F], M.matrix(i, True, rows=S)[:, F]
-        pos_fs, neg_fs = M.matrix(i, cols=S)[F], M.matrix(i, True, cols=S)[F]
-        k = (i + 1) * omega
-        out += np.sum(neg_sf * pos_fs.T / (diff + 1j * k), axis=1)
-        out += np.sum(pos_sf * neg_fs.T / (diff - 1j * k), axis=1)
+def conjugate_closure(lam: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``mask`` with the conjugate partner of each member added."""
+    out = mask.copy()
+    for c in np.nonzero(mask)[0]:
+        out[int(np.argmin(np.abs(lam - np.conj(lam[c]))))] = True
     return out
 
 
-def core_monodromy(lam, M: EigenbasisHarmonics, core, omega, steps):
-    """Monodromy of y_S' = (diag(lam_S) + sum_k M_k[S, S] e^{i k omega t}) y_S."""
-    S = np.nonzero(core)[0]
-    pos = np.stack([M.matrix(i, rows=S, cols=S) for i in range(M.count)])
-    neg = np.stack([M.matrix(i, True, rows=S, cols=S) for i in range(M.count)])
-    k = np.arange(1, M.count + 1)
+def _time_parts(M: EigenbasisHarmonics, rows, cols, omega: float, times: np.ndarray
+                ) -> np.ndarray:
+    """P[rows, cols](t) = sum_{k != 0} M_k[rows, cols] e^{i k omega t} at ``times``:
+    (m, |rows|, |cols|)."""
+    pos = np.stack([M.matrix(i, rows=rows, cols=cols) for i in range(M.count)])
+    neg = np.stack([M.matrix(i, True, rows=rows, cols=cols) for i in range(M.count)])
+    phase = np.exp(1j * omega * np.outer(times, np.arange(1, M.count + 1)))
+    return (np.einsum("mk,kab->mab", phase, pos)
+            + np.einsum("mk,kab->mab", np.conj(phase), neg))
+
+
+def core_propagators(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray,
+                     omega: float, steps: int) -> np.ndarray:
+    """Phi_K(t_k), k = 0..steps, of y_K' = (diag(lam_K) + P_KK(t)) y_K (Magnus)."""
+    K = np.nonzero(core)[0]
 
     def jacobian_at(times):
-        phase = np.exp(1j * omega * np.outer(times, k))  # (m, 2H)
-        out = np.einsum("mk,kab->mab", phase, pos) + np.einsum("mk,kab->mab", np.conj(phase),
-                                                               neg)
-        out[:, np.arange(S.size), np.arange(S.size)] += lam[S]
+        out = _time_parts(M, K, K, omega, times)
+        out[:, np.arange(K.size), np.arange(K.size)] += lam[K]
         return out
 
-    return magnus_monodromy(jacobian_at, 2.0 * np.pi / omega, steps)
+    return magnus_propagators(jacobian_at, 2.0 * np.pi / omega, steps)
+
+
+def core_monodromy(lam, M: EigenbasisHarmonics, core, omega, steps):
+    """Monodromy of y_K' = (diag(lam_K) + sum_k M_k[K, K] e^{i k omega t}) y_K."""
+    return core_propagators(lam, M, core, omega, steps)[-1]
+
+
+@dataclass(frozen=True)
+class CoreCoupling:
+    """Second-order terms between the core's Floquet exponents and the others (module
+    docstring).
+
+    mu, vectors   the core multipliers and eigenvectors of Phi_K(T) (core coordinates)
+    beta          log(mu) / T
+    shift_core    second-order term of each beta_j from the others (|K|,)
+    ratio_core    largest coupling / denominator of each beta_j, pair by pair (|K|, |W|)
+    shift_other   second-order term of each other exponent from the core (|W|,)
+    ratio_other   largest coupling / denominator of each other exponent into the core (|W|,)
+    """
+
+    mu: np.ndarray
+    vectors: np.ndarray
+    beta: np.ndarray
+    shift_core: np.ndarray
+    ratio_core: np.ndarray
+    shift_other: np.ndarray
+    ratio_other: np.ndarray
+
+
+def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, omega: float,
+                  steps: int) -> CoreCoupling:
+    """The core's Floquet solutions over the Magnus grid and their second-order coupling with
+    the other exponents (module docstring)."""
+    period = 2.0 * np.pi / omega
+    K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
+    Phi = core_propagators(lam, M, core, omega, steps)
+    mu, vectors = np.linalg.eig(Phi[-1])
+    beta = np.log(mu.astype(complex)) / period
+    times = period * np.arange(steps) / steps
+    Y = (Phi[:-1] @ vectors) * np.exp(-np.outer(times, beta))[:, None, :]  # (m, K, j)
+    Y_inv = np.linalg.inv(Y)
+    # harmonics over the grid: index f holds e^{i k_f omega t}, k_f = fftfreq
+    H = np.fft.fft(_time_parts(M, W, K, omega, times) @ Y, axis=0) / steps  # (f, W, j)
+    G = np.fft.fft(Y_inv @ _time_parts(M, K, W, omega, times), axis=0) / steps  # (f, j, W)
+    k_of = np.rint(np.fft.fftfreq(steps, d=1.0 / steps)).astype(int)
+    minus = (-np.arange(steps)) % steps
+    lam_W = lam[W]
+    shift_other = np.zeros(W.size, dtype=complex)
+    ratio_other = np.zeros(W.size)
+    shift_core = np.zeros(K.size, dtype=complex)
+    ratio_core = np.zeros((K.size, W.size))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for f, k in enumerate(k_of):
+            if 2 * abs(k) >= steps:  # the Nyquist harmonic has no partner
+                continue
+            num = H[minus[f]] * G[f].T  # H_-k[c, j] G_k[j, c]  (W, j)
+            gap = lam_W[:, None] - beta[None, :] + 1j * k * omega
+            shift_other += np.sum(num / gap, axis=1)
+            np.maximum(ratio_other, np.max(np.sqrt(np.abs(num)) / np.abs(gap), axis=1),
+                       out=ratio_other)
+            num_k = G[minus[f]] * H[f].T  # G_-k[j, c] H_k[c, j]  (j, W)
+            gap_k = beta[:, None] - lam_W[None, :] + 1j * k * omega
+            shift_core += np.sum(num_k / gap_k, axis=1)
+            np.maximum(ratio_core, np.sqrt(np.abs(num_k)) / np.abs(gap_k), out=ratio_core)
+    for arr in (shift_other, shift_core):
+        arr[~np.isfinite(arr)] = np.inf
+    ratio_other[~np.isfinite(ratio_other)] = np.inf
+    ratio_core[~np.isfinite(ratio_core)] = np.inf
+    return CoreCoupling(mu, vectors, beta, shift_core, ratio_core, shift_other, ratio_other)
+
+
+def _trivial_index(mu: np.ndarray, vectors: np.ndarray, flow: np.ndarray) -> int:
+    """The multiplier nearest 1, or among several within TRIVIAL_NEAR of 1 the one whose
+    eigenvector is most parallel to the flow direction (as floquet_from_monodromy)."""
+    near = np.nonzero(np.abs(mu - 1.0) < TRIVIAL_NEAR)[0]
+    if near.size <= 1:
+        return int(np.argmin(np.abs(mu - 1.0)))
+    f = flow / np.linalg.norm(flow)
+    align = [abs(np.vdot(vectors[:, k] / np.linalg.norm(vectors[:, k]), f)) for k in near]
+    return int(near[int(np.argmax(align))])
+
+
+@dataclass(frozen=True)
+class _Split:
+    """One split into core and others: multipliers, estimates and the exponents to add."""
+
+    mu_core: np.ndarray
+    core_trivial: int
+    mu_other: np.ndarray
+    estimate_core: np.ndarray
+    estimate_other: np.ndarray
+    add: np.ndarray  # mask over all exponents: uncertified others, to join the core
+
+
+def _split(lam, M, pairs: PairTerms, core, omega, steps, flow, ratio_tol, estimate_tol
+           ) -> _Split:
+    period = 2.0 * np.pi / omega
+    K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
+    cc = core_coupling(lam, M, core, omega, steps)
+    trivial = _trivial_index(cc.mu, cc.vectors, flow)
+    mu_core = cc.mu * np.exp(cc.shift_core * period)
+    ratio_ww = pairs.largest_ratio(W, W)
+    shift_w = pairs.correction(W, W) + cc.shift_other
+    mu_other = np.exp((lam[W] + shift_w) * period)
+    ratio_w = np.maximum(ratio_ww, cc.ratio_other)
+    est_w = period * np.abs(shift_w) * ratio_w
+    ratio_k = cc.ratio_core.max(axis=1) if W.size else np.zeros(K.size)
+    est_k = period * np.abs(cc.shift_core) * ratio_k
+    bad_w = (ratio_w >= ratio_tol) | ((est_w >= estimate_tol)
+                                      & (np.abs(mu_other) > SMALL_MULTIPLIER))
+    bad_w |= ~np.isfinite(mu_other)
+    add = np.zeros(lam.size, dtype=bool)
+    add[W[bad_w]] = True
+    # a core multiplier left uncertified: its strongest partner joins the core
+    bad_k = (ratio_k >= ratio_tol) | ((est_k >= estimate_tol)
+                                      & (np.abs(mu_core) > SMALL_MULTIPLIER))
+    for j in np.nonzero(bad_k)[0]:
+        if W.size:
+            add[W[int(np.argmax(cc.ratio_core[j]))]] = True
+    return _Split(mu_core, trivial, mu_other, est_k, est_w, add)
 
 
 def reduced_floquet(
     hb: HarmonicBalance, z: np.ndarray, omega_s: float, steps: int = 256,
-    ratio_tol: float = 1e-2, estimate_tol: float = 1e-10, coupling_tol: float = 1e-6,
-    max_core: int = 40,
+    ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int = 40,
+    max_rounds: int = 6,
 ) -> ReducedFloquetResult:
     """Floquet multipliers of the orbit z at omega_s by the method of the module docstring."""
     C, omega = hb.split(z)
@@ -118,29 +262,40 @@ def reduced_floquet(
     lam, V = np.linalg.eig(averaged_jacobian(hb, C, omega_s))
     V_inv = np.linalg.inv(V)
     M = eigenbasis_harmonics(hb, C, omega_s, V, V_inv)
-    pert = second_order(lam, M, omega, period)
-    core = core_set(lam, pert.ratio, pert.estimate, omega, ratio_tol, estimate_tol)
-    mu_far = np.exp(pert.corrected[~core] * period)
-    far_error = pert.estimate[~core][np.abs(mu_far) > 0.5]
-    if core.sum() > max_core:
+    pairs = pair_terms(lam, M, omega, period)
+    ratio = np.max(pairs.ratio, axis=1)
+    core = core_set(lam, ratio, np.zeros(lam.size), omega, ratio_tol, np.inf)
+    # the orbit's direction f(x(0)) in the eigen coordinates picks the trivial multiplier
+    # when two lie near 1 (at a fold), as for the full monodromy
+    flow_all = V_inv @ hb.model.rhs(hb.evaluate(C, [0.0])[:, 0], omega_s)
+    split = None
+    for _ in range(max_rounds):
+        if core.sum() > max_core:
+            split = None
+            break
+        split = _split(lam, M, pairs, core, omega, steps, flow_all[core], ratio_tol,
+                       estimate_tol)
+        if not split.add.any():
+            break
+        core = conjugate_closure(lam, core | split.add)
+    if split is None or split.add.any():
+        # not resolved: the averaged exponents, flagged (the caller takes another method)
         mu_core = np.exp(lam[core] * period)
         core_trivial = int(np.argmin(np.abs(mu_core - 1.0)))
-        coupling, converged = np.inf, False
+        mu_other = np.exp(lam[~core] * period)
+        converged, coupling, predicted = False, np.inf, np.inf
     else:
-        # the orbit's direction f(x(0)) in the core coordinates picks the trivial multiplier
-        # when two lie near 1 (at a fold), as for the full monodromy
-        flow = V_inv[core] @ hb.model.rhs(hb.evaluate(C, [0.0])[:, 0], omega_s)
-        fl = floquet_from_monodromy(core_monodromy(lam, M, core, omega, steps),
-                                    flow_direction=flow)
-        mu_core, core_trivial = fl.multipliers, fl.trivial_index
-        coupling = float(np.max(np.abs(_coupling(lam, M, core, omega)))) * period
-        converged = coupling < coupling_tol
-    mu = np.concatenate([mu_core, mu_far])
+        mu_core, core_trivial, mu_other = split.mu_core, split.core_trivial, split.mu_other
+        big_k = np.abs(mu_core) > SMALL_MULTIPLIER
+        big_w = np.abs(mu_other) > SMALL_MULTIPLIER
+        converged = True
+        coupling = float(np.max(split.estimate_core[big_k])) if big_k.any() else 0.0
+        predicted = float(np.max(split.estimate_other[big_w])) if big_w.any() else 0.0
+    mu = np.concatenate([mu_core, mu_other])
     is_core = np.arange(mu.size) < mu_core.size
     order = np.argsort(-np.abs(mu), kind="stable")
     mu, is_core = mu[order], is_core[order]
     trivial = int(np.nonzero(order == core_trivial)[0][0])
     return ReducedFloquetResult(
         multipliers=mu, trivial_index=trivial, core=is_core, converged=bool(converged),
-        coupling_error=coupling,
-        predicted_error=float(np.max(far_error)) if far_error.size else 0.0)
+        coupling_error=coupling, predicted_error=predicted)
