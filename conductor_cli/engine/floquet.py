@@ -112,12 +112,12 @@ def magnus_monodromy(
 
 def magnus_factors(jacobian_at, period: float, steps: int) -> np.ndarray:
     """The step propagators expm(Omega_k), k = 0..steps-1, of the fourth-order Magnus
-    integrator of the module docstring: a stack (steps, n, n)."""
+    integrator of the module docstring: a stack (steps, ..., n, n). ``jacobian_at`` may
+    return a batch of systems, (m, ..., n, n) for m times."""
     h = period / steps
     t0 = h * np.arange(steps)
     A = jacobian_at((t0[:, None] + h * _GAUSS[None, :]).ravel())
-    n = A.shape[-1]
-    A = A.reshape(steps, 2, n, n)
+    A = A.reshape((steps, 2) + A.shape[1:])
     A1, A2 = A[:, 0], A[:, 1]
     return batched_expm(0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * (A2 @ A1 - A1 @ A2))
 

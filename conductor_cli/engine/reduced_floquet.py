@@ -54,7 +54,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conductor_cli.engine.floquet import FloquetResult, magnus_propagators
+from conductor_cli.engine.floquet import (
+    FloquetResult,
+    magnus_factors,
+    magnus_propagators,
+    ordered_product,
+)
 from conductor_cli.engine.floquet_perturbation import (
     EigenbasisHarmonics,
     PairTerms,
@@ -200,6 +205,43 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
     return CoreCoupling(mu, vectors, beta, shift_core, ratio_core, shift_other, ratio_other)
 
 
+def pair_monodromies(lam: np.ndarray, M: EigenbasisHarmonics, pairs: np.ndarray,
+                     omega: float, steps: int) -> np.ndarray:
+    """Multipliers of each conjugate pair (c, c-bar) alone, y' = (diag(lam_c, lam_c-bar) +
+    P_pair(t)) y, for the index pairs (p, 2): (p, 2), matched to the members by nearest
+    exp(lam T). The pair's own coupling (c with c-bar: a parametric resonance when
+    2 Im lambda_c is near a multiple of omega) to every order; lam may carry the members'
+    shifts from outside the pair."""
+    period = 2.0 * np.pi / omega
+    members = pairs.ravel()
+    p = pairs.shape[0]
+    idx = np.arange(p)
+
+    def blocks(i, negative):
+        full = M.matrix(i, negative, rows=members, cols=members).reshape(p, 2, p, 2)
+        return full[idx, :, idx, :]  # (p, 2, 2)
+
+    pos = np.stack([blocks(i, False) for i in range(M.count)])  # (2H, p, 2, 2)
+    neg = np.stack([blocks(i, True) for i in range(M.count)])
+    diag = lam[pairs]  # (p, 2)
+
+    def jacobian_at(times):
+        phase = np.exp(1j * omega * np.outer(times, np.arange(1, M.count + 1)))
+        out = (np.einsum("mk,kpab->mpab", phase, pos)
+               + np.einsum("mk,kpab->mpab", np.conj(phase), neg))
+        out[:, :, 0, 0] += diag[:, 0]
+        out[:, :, 1, 1] += diag[:, 1]
+        return out
+
+    mono = ordered_product(magnus_factors(jacobian_at, period, steps))  # (p, 2, 2)
+    mu = np.linalg.eigvals(mono)  # (p, 2)
+    ref = np.exp(diag * period)
+    swap = (np.abs(mu[:, 0] - ref[:, 0]) + np.abs(mu[:, 1] - ref[:, 1])
+            > np.abs(mu[:, 1] - ref[:, 0]) + np.abs(mu[:, 0] - ref[:, 1]))
+    mu[swap] = mu[swap][:, ::-1]
+    return mu
+
+
 def _trivial_index(mu: np.ndarray, vectors: np.ndarray, flow: np.ndarray) -> int:
     """The multiplier nearest 1, or among several within TRIVIAL_NEAR of 1 the one whose
     eigenvector is most parallel to the flow direction (as floquet_from_monodromy)."""
@@ -220,35 +262,88 @@ class _Split:
     mu_other: np.ndarray
     estimate_core: np.ndarray
     estimate_other: np.ndarray
+    paired: np.ndarray  # mask over the others: resolved as a conjugate pair
     add: np.ndarray  # mask over all exponents: uncertified others, to join the core
 
 
-def _split(lam, M, pairs: PairTerms, core, omega, steps, flow, ratio_tol, estimate_tol
+def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """For each exponent in W the position in W of its conjugate partner, -1 when it is
+    real (its own partner) or the partner is not in W or not mutual."""
+    lw = lam[W]
+    part = np.argmin(np.abs(lw[:, None] - np.conj(lw)[None, :]), axis=1)
+    ok = (part != np.arange(W.size)) & (part[part] == np.arange(W.size))
+    return np.where(ok, part, -1)
+
+
+def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estimate_tol
            ) -> _Split:
     period = 2.0 * np.pi / omega
     K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
     cc = core_coupling(lam, M, core, omega, steps)
     trivial = _trivial_index(cc.mu, cc.vectors, flow)
     mu_core = cc.mu * np.exp(cc.shift_core * period)
-    ratio_ww = pairs.largest_ratio(W, W)
-    shift_w = pairs.correction(W, W) + cc.shift_other
+    ratio_ww = terms.largest_ratio(W, W)
+    shift_w = terms.correction(W, W) + cc.shift_other
     mu_other = np.exp((lam[W] + shift_w) * period)
     ratio_w = np.maximum(ratio_ww, cc.ratio_other)
     est_w = period * np.abs(shift_w) * ratio_w
-    ratio_k = cc.ratio_core.max(axis=1) if W.size else np.zeros(K.size)
-    est_k = period * np.abs(cc.shift_core) * ratio_k
-    bad_w = (ratio_w >= ratio_tol) | ((est_w >= estimate_tol)
-                                      & (np.abs(mu_other) > SMALL_MULTIPLIER))
-    bad_w |= ~np.isfinite(mu_other)
+    big = np.abs(mu_other) > SMALL_MULTIPLIER
+    bad_w = (ratio_w >= ratio_tol) | ((est_w >= estimate_tol) & big) | ~np.isfinite(mu_other)
+    # conjugate pairs: the coupling of c with c-bar (a parametric resonance) to every order,
+    # the rest still to second order
+    partner = _partners(lam, W)
+    cand = np.nonzero(bad_w & (partner >= 0))[0]
+    cand = cand[bad_w[partner[cand]]]
+    paired = np.zeros(W.size, dtype=bool)
+    if cand.size:
+        rows = W[cand]
+        total = terms.total[np.ix_(rows, W)].copy()
+        ratio = terms.ratio[np.ix_(rows, W)].copy()
+        ar = np.arange(cand.size)
+        self_ratio = np.maximum(ratio[ar, cand], ratio[ar, partner[cand]])
+        for a in (total, ratio):
+            a[ar, cand] = 0.0
+            a[ar, partner[cand]] = 0.0
+        out_shift = total.sum(axis=1) + cc.shift_other[cand]
+        out_ratio = np.maximum(ratio.max(axis=1), cc.ratio_other[cand])
+        est_pair = period * np.abs(out_shift) * np.maximum(out_ratio, self_ratio)
+        ok = (out_ratio < ratio_tol) & ((est_pair < estimate_tol) | ~big[cand])
+        ok &= np.isfinite(est_pair)
+        pos = {int(c): i for i, c in enumerate(cand)}
+        ok &= np.array([bool(ok[pos[int(partner[c])]]) for c in cand])
+        first = cand[ok & (cand < partner[cand])]
+        if first.size:
+            lam_shifted = lam.copy()
+            lam_shifted[rows] += out_shift
+            couples = np.stack([W[first], W[partner[first]]], axis=1)
+            mu_pair = pair_monodromies(lam_shifted, M, couples, omega, steps)
+            mu_other[first], mu_other[partner[first]] = mu_pair[:, 0], mu_pair[:, 1]
+            done = np.concatenate([first, partner[first]])
+            paired[done] = True
+            est_w[done] = [est_pair[pos[int(c)]] for c in done]
+            bad_w[done] = False
     add = np.zeros(lam.size, dtype=bool)
     add[W[bad_w]] = True
+    ratio_k = cc.ratio_core.max(axis=1) if W.size else np.zeros(K.size)
+    # two core exponents closer than their shifts (next to a fold or a torus point: the
+    # multiplier 1 or a pair nearly double) mix at order shift / gap, which the diagonal
+    # shifts leave out: that ratio counts too
+    gaps = np.abs(cc.beta[:, None] - cc.beta[None, :]) + np.diag(np.full(K.size, np.inf))
+    size, gap = np.abs(cc.shift_core), np.min(gaps, axis=1) if K.size > 1 else None
+    if gap is None:
+        mixing = np.zeros(K.size)
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mixing = np.where(size == 0.0, 0.0, size / gap)
+        mixing[np.isnan(mixing)] = np.inf
+    est_k = period * np.abs(cc.shift_core) * np.maximum(ratio_k, mixing)
     # a core multiplier left uncertified: its strongest partner joins the core
     bad_k = (ratio_k >= ratio_tol) | ((est_k >= estimate_tol)
                                       & (np.abs(mu_core) > SMALL_MULTIPLIER))
     for j in np.nonzero(bad_k)[0]:
         if W.size:
             add[W[int(np.argmax(cc.ratio_core[j]))]] = True
-    return _Split(mu_core, trivial, mu_other, est_k, est_w, add)
+    return _Split(mu_core, trivial, mu_other, est_k, est_w, paired, add)
 
 
 def reduced_floquet(
