@@ -36,12 +36,19 @@ whatever the wake's modulation (a real span's near-harmonic spectrum: docs/perfo
 section 6).
 
 Each perturbed exponent gets the size of its next term, ``estimate = T |second-order term|
-ratio`` (ratio its largest coupling / denominator, in |mu| / |mu|). An exponent with
-``ratio >= ratio_tol``, or with ``estimate >= estimate_tol`` and |mu| > 0.5, joins the core,
-and the split is made again (at most ``max_rounds``). ``converged`` is False (the caller then
-uses another method) when the core exceeds ``max_core`` or the rounds end with such
-exponents left; multipliers with |mu| <= 0.5 need only the ratio (their error cannot bring
-them to the unit circle).
+ratio`` (ratio its largest coupling / denominator, in |mu| / |mu|). An exponent left
+uncertified whose conjugate partner is too is first taken with it as a pair: the 2 x 2
+monodromy of ``(c, c-bar)`` with the time-dependent coupling of the two (a parametric
+resonance when ``2 Im lambda_c`` is near a multiple of omega: the Mathieu-type coupling of a
+beam mode through the stretching) and the second-order terms from outside the pair on its
+diagonal; its estimate is then that of the outside terms. A core exponent closer to another
+than its own shift (next to a fold or a torus point, where a multiplier is nearly double)
+counts the ratio shift / gap too. An exponent still with ``ratio >= ratio_tol``, or with
+``estimate >= estimate_tol`` and |mu| > 0.5, joins the core (a core exponent so: its
+strongest partner), and the split is made again (at most ``max_rounds``). ``converged`` is
+False (the caller then uses another method) when the core exceeds ``max_core`` or the rounds
+end with such exponents left; multipliers with |mu| <= 0.5 need only the ratio (their error
+cannot bring them to the unit circle).
 
 Cost per orbit: the dense eigenproblem of the 2d-square A_c (O(d^3), a small constant), the
 second-order pair terms O(H d^2 K), the core's Magnus product O(steps |K|^3) and the
