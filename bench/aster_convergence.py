@@ -93,9 +93,15 @@ def measure(basis, speeds=None) -> dict:
     df = add_engineering_columns(b.data, study.engineering)
     k = int(np.nanargmax(df["amplitude_mm"].to_numpy()))
     folds = df[df["bifurcation"].fillna("").astype(str).str.contains("fold")]
+    methods: dict[str, int] = {}
+    for p in b.points:  # which method gave each point's multipliers (fallbacks included)
+        if p.floquet is not None:
+            name = type(p.floquet).__name__
+            methods[name] = methods.get(name, 0) + 1
     return dict(out, status=str(b.status.value), points=len(df),
                 linear_solver=b.discretisation["linear_solver"],
                 floquet=b.discretisation["floquet"].split(" ")[0],
+                floquet_results=methods,
                 peak_mm=float(df["amplitude_mm"].iloc[k]),
                 peak_speed=float(df["wind_speed"].iloc[k]),
                 amplitude_1ms_mm=amplitude_at(df, 1.0),
@@ -115,7 +121,8 @@ def print_row(r: dict) -> None:
     print(f"{label(r['basis']):>8}: peak {r['peak_mm']:.4f} mm at {r['peak_speed']:.6f} m/s; "
           f"at 1 m/s {r['amplitude_1ms_mm']:.4f} mm; folds at {folds} m/s; {r['points']} "
           f"points, {r['status']}, {r['linear_solver']}/{r['floquet']}; CPU {r['cpu_s']:.1f} s,"
-          f" wall {r['wall_s']:.1f} s, RSS {r['maxrss_mb']:.0f} MB", flush=True)
+          f" wall {r['wall_s']:.1f} s, RSS {r['maxrss_mb']:.0f} MB; multipliers by "
+          f"{r.get('floquet_results', {})}", flush=True)
 
 
 def main_folds(r: dict) -> tuple[float, float]:

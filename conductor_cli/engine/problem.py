@@ -14,8 +14,9 @@ solver provides ``jacobian(hb, z, omega_s)`` (F and dF/d[z, omega_s] in its own 
 ``solve(rhs)`` and ``det_sign``.
 
 Floquet multipliers come from the monodromy matrix (Magnus), from the reduced method
-(reduced_floquet.py: second-order perturbation plus a monodromy of the strongly modulated
-exponents; the default from REDUCED_MIN_MODES beam modes) or from the Hill matrix
+(reduced_floquet.py: a monodromy of the few strongly modulated exponents, the others by
+second-order perturbation around that core's Floquet solutions; the default from
+REDUCED_MIN_MODES beam modes) or from the Hill matrix
 (hill_floquet.py); each falls back to the next (reduced, hill, monodromy) at a point where it
 does not account for every multiplier to its tolerance.
 """

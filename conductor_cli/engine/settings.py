@@ -70,8 +70,9 @@ class SolverSettings:
                      mode + low rank, Schur complement: cost linear in the number of modes) or
                      'auto' (structured from linear_solver.STRUCTURED_MIN_MODES modes)
     stability        'monodromy' (Magnus, all multipliers, cost (2d)^3 per step), 'reduced'
-                     (second-order perturbation of the averaged Jacobian's exponents and a
-                     monodromy of the few strongly modulated ones, reduced_floquet.py),
+                     (a monodromy of the few strongly modulated exponents, the others by
+                     second-order perturbation around that core's Floquet solutions,
+                     conjugate pairs by their own 2 x 2 monodromies, reduced_floquet.py),
                      'hill' (averaged-Jacobian prediction, the exponents the perturbation
                      does not certify refined by shift-invert Arnoldi on the structured Hill
                      matrix, hill_floquet.py) or 'auto' (monodromy below
