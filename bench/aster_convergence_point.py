@@ -94,6 +94,10 @@ def main() -> None:
     ap.add_argument("--modes", type=int, nargs="*", default=list(FULL))
     ap.add_argument("--stability-max", type=int, default=200,
                     help="stability only up to this N (above it the amplitude alone)")
+    ap.add_argument("--compare-monodromy", type=int, default=0, metavar="N_MAX",
+                    help="also the full monodromy up to this N: its CPU and the largest "
+                         "distance of a band multiplier (0.9 < |mu| < 1.1) of either "
+                         "method from the other's")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results"
                                          / "aster_convergence_point.json"))
     a = ap.parse_args()
@@ -129,11 +133,30 @@ def main() -> None:
             if floquet is not None:
                 row.update(stable=bool(floquet.stable), floquet=type(floquet).__name__,
                            max_multiplier=float(np.max(np.abs(floquet.nontrivial))))
+                if hasattr(floquet, "core"):
+                    row.update(core=int(np.sum(floquet.core)),
+                               predicted_error=float(floquet.predicted_error),
+                               coupling_error=float(floquet.coupling_error))
+            if floquet is not None and N <= a.compare_monodromy:
+                c3 = cpu_seconds()
+                mono = problem.monodromy_floquet(z, ws)
+                row["monodromy_cpu_s"] = cpu_seconds() - c3
+                row["monodromy_stable"] = bool(mono.stable)
+                worst = 0.0
+                for x, y in ((floquet, mono), (mono, floquet)):
+                    nt = x.nontrivial
+                    for mu in nt[(np.abs(nt) > 0.9) & (np.abs(nt) < 1.1)]:
+                        worst = max(worst, float(np.min(np.abs(y.nontrivial - mu))))
+                row["band_difference"] = worst
             small, (C, omega) = model, problem.hb.split(z)
         rows.append(row)
         stability = ("stability not computed, " if "stable" not in row else
-                     f"{'stable' if row['stable'] else 'unstable'} ({row['floquet']}, "
-                     f"max |mu| {row['max_multiplier']:.6f}), ")
+                     f"{'stable' if row['stable'] else 'unstable'} ({row['floquet']}"
+                     + (f", core {row['core']}" if "core" in row else "")
+                     + f", max |mu| {row['max_multiplier']:.6f}), ")
+        if "band_difference" in row:
+            stability += (f"monodromy {row['monodromy_cpu_s']:.1f} s CPU, band multipliers "
+                          f"within {row['band_difference']:.1e}, ")
         print(f"1..{N:3d}: " + (f"{row['amplitude_mm']:.4f} mm, {row['frequency_hz']:.6f} Hz, "
                                 + stability if ok else "not converged, ")
               + f"{iters} Newton steps, CPU {row['correct_cpu_s']:.1f} + "

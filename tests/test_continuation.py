@@ -420,3 +420,22 @@ def test_larger_steps_outside_the_range_reach_the_same_branches_in_fewer_steps(m
     assert "step_max_outside" not in SolverSettings().to_dict()
     assert SolverSettings.from_dict(SolverSettings(step_max_outside=2.0).to_dict()) == \
         SolverSettings(step_max_outside=2.0)
+
+
+def test_magnus_monodromy_in_chunks_equals_the_whole_period(monkeypatch):
+    """Taking the Jacobian samples a few steps at a time (large systems: memory) gives the
+    monodromy of the whole-period evaluation to rounding (a random 12-state periodic system,
+    chunks of 3 of 64 steps, one of them short)."""
+    import conductor_cli.engine.floquet as floquet
+
+    rng = np.random.default_rng(5)
+    A0, A1 = rng.normal(size=(12, 12)), 0.3 * rng.normal(size=(12, 12))
+
+    def jac(t):
+        return A0[None] + np.cos(3.0 * t)[:, None, None] * A1[None]
+
+    whole = floquet.magnus_monodromy(jac, 2 * np.pi / 3.0, 64)
+    monkeypatch.setattr(floquet, "MONODROMY_CHUNK_BYTES", 3 * 2 * 8 * 12 * 12)
+    chunked = floquet.magnus_monodromy(jac, 2 * np.pi / 3.0, 64)
+    assert not np.array_equal(whole, chunked)  # a different order of products
+    assert np.max(np.abs(chunked - whole)) < 1e-12 * np.max(np.abs(whole))

@@ -29,6 +29,10 @@ _GAUSS = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
 UNIT_ROUNDOFF = 2.0**-53
 #: the most Taylor terms of :func:`batched_expm` (enough at the scaled norm 1/2)
 MAX_TAYLOR_TERMS = 14
+#: the Jacobian samples of :func:`magnus_monodromy` are taken in chunks of at most this many
+#: bytes (a whole period at once below it: 2 x 256 x n^2 doubles is 32 MB at n = 125, 2.7 GB
+#: at n = 820, a 200-mode Aster span)
+MONODROMY_CHUNK_BYTES = 64 * 2**20
 
 
 def taylor_degree(norm: float, max_terms: int = MAX_TAYLOR_TERMS) -> int:
@@ -97,14 +101,19 @@ def magnus_monodromy(
     h = period / steps
     t0 = h * np.arange(steps)
     times = (t0[:, None] + h * _GAUSS[None, :]).ravel()
-    A = jacobian_at(times)
-    n = A.shape[-1]
-    A = A.reshape(steps, 2, n, n)
-    if scaling is not None:
-        A = A * scaling[:, None] / scaling[None, :]
-    A1, A2 = A[:, 0], A[:, 1]
-    omega = 0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * (A2 @ A1 - A1 @ A2)
-    product = ordered_product(batched_expm(omega))
+    n = int(np.asarray(jacobian_at(times[:1])).shape[-1])
+    chunk = max(1, min(steps, MONODROMY_CHUNK_BYTES // (2 * 8 * n * n)))
+    product = None
+    for start in range(0, steps, chunk):  # one chunk of steps at a time (memory)
+        stop = min(steps, start + chunk)
+        A = jacobian_at(times[2 * start: 2 * stop])
+        A = A.reshape(stop - start, 2, n, n)
+        if scaling is not None:
+            A = A * scaling[:, None] / scaling[None, :]
+        A1, A2 = A[:, 0], A[:, 1]
+        omega = 0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * (A2 @ A1 - A1 @ A2)
+        part = ordered_product(batched_expm(omega))
+        product = part if product is None else part @ product
     if scaling is not None:
         product = product / scaling[:, None] * scaling[None, :]
     return product

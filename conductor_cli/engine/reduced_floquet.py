@@ -155,8 +155,13 @@ class CoreCoupling:
 
     mu, vectors   the core multipliers and eigenvectors of Phi_K(T) (core coordinates)
     beta          log(mu) / T
-    shift_core    second-order term of each beta_j from the others (|K|,)
+    effective     second-order coupling of the core exponents through the others,
+                  sum_{c, k} G_-k[j, c] H_k[c, j'] / (beta - lambda_c + i k omega) with the
+                  mean of the two denominators (beta_j, beta_j') off the diagonal: (|K|, |K|)
+    shift_core    its diagonal, the second-order term of each beta_j (|K|,)
     ratio_core    largest coupling / denominator of each beta_j, pair by pair (|K|, |W|)
+    weight_core   size of each other exponent's part of each beta_j's second-order term,
+                  sum_k |G_-k[j, c] H_k[c, j] / (beta_j - lambda_c + i k omega)| (|K|, |W|)
     shift_other   second-order term of each other exponent from the core (|W|,)
     ratio_other   largest coupling / denominator of each other exponent into the core (|W|,)
     """
@@ -164,8 +169,10 @@ class CoreCoupling:
     mu: np.ndarray
     vectors: np.ndarray
     beta: np.ndarray
+    effective: np.ndarray
     shift_core: np.ndarray
     ratio_core: np.ndarray
+    weight_core: np.ndarray
     shift_other: np.ndarray
     ratio_other: np.ndarray
 
@@ -190,8 +197,9 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
     lam_W = lam[W]
     shift_other = np.zeros(W.size, dtype=complex)
     ratio_other = np.zeros(W.size)
-    shift_core = np.zeros(K.size, dtype=complex)
+    effective = np.zeros((K.size, K.size), dtype=complex)
     ratio_core = np.zeros((K.size, W.size))
+    weight_core = np.zeros((K.size, W.size))
     with np.errstate(divide="ignore", invalid="ignore"):
         for f, k in enumerate(k_of):
             if 2 * abs(k) >= steps:  # the Nyquist harmonic has no partner
@@ -202,14 +210,19 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
             np.maximum(ratio_other, np.max(np.sqrt(np.abs(num)) / np.abs(gap), axis=1),
                        out=ratio_other)
             num_k = G[minus[f]] * H[f].T  # G_-k[j, c] H_k[c, j]  (j, W)
-            gap_k = beta[:, None] - lam_W[None, :] + 1j * k * omega
-            shift_core += np.sum(num_k / gap_k, axis=1)
+            gap_k = beta[:, None] - lam_W[None, :] + 1j * k * omega  # (j, W)
+            inv = 1.0 / gap_k
+            # G_-k[j, c] H_k[c, j'] (1/gap_jc + 1/gap_j'c) / 2
+            effective += 0.5 * ((G[minus[f]] * inv) @ H[f] + G[minus[f]] @ (H[f] * inv.T))
             np.maximum(ratio_core, np.sqrt(np.abs(num_k)) / np.abs(gap_k), out=ratio_core)
-    for arr in (shift_other, shift_core):
-        arr[~np.isfinite(arr)] = np.inf
+            weight_core += np.abs(num_k * inv)
+    shift_other[~np.isfinite(shift_other)] = np.inf
+    effective[~np.isfinite(effective)] = np.inf
     ratio_other[~np.isfinite(ratio_other)] = np.inf
     ratio_core[~np.isfinite(ratio_core)] = np.inf
-    return CoreCoupling(mu, vectors, beta, shift_core, ratio_core, shift_other, ratio_other)
+    weight_core[~np.isfinite(weight_core)] = np.inf
+    return CoreCoupling(mu, vectors, beta, effective, np.diag(effective).copy(), ratio_core,
+                        weight_core, shift_other, ratio_other)
 
 
 def pair_monodromies(lam: np.ndarray, M: EigenbasisHarmonics, pairs: np.ndarray,
@@ -271,6 +284,7 @@ class _Split:
     estimate_other: np.ndarray
     paired: np.ndarray  # mask over the others: resolved as a conjugate pair
     add: np.ndarray  # mask over all exponents: uncertified others, to join the core
+    worst: float  # the largest estimate (or inf for a ratio) of what is left uncertified
 
 
 def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -287,8 +301,16 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
     period = 2.0 * np.pi / omega
     K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
     cc = core_coupling(lam, M, core, omega, steps)
-    trivial = _trivial_index(cc.mu, cc.vectors, flow)
-    mu_core = cc.mu * np.exp(cc.shift_core * period)
+    # the core exponents with their coupling through the others, nearly double ones mixed
+    # (quasi-degenerate perturbation: next to a fold the multiplier 1 is nearly double)
+    if np.all(np.isfinite(cc.effective)):
+        exps, mix = np.linalg.eig(np.diag(cc.beta) + cc.effective)
+        vectors = cc.vectors @ mix
+    else:
+        exps, vectors, mix = cc.beta + cc.shift_core, cc.vectors, np.eye(K.size)
+    origin = np.argmax(np.abs(mix), axis=0)  # the unperturbed core exponent of each
+    mu_core = np.exp(exps * period)
+    trivial = _trivial_index(mu_core, vectors, flow)
     ratio_ww = terms.largest_ratio(W, W)
     shift_w = terms.correction(W, W) + cc.shift_other
     mu_other = np.exp((lam[W] + shift_w) * period)
@@ -332,25 +354,34 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
     add = np.zeros(lam.size, dtype=bool)
     add[W[bad_w]] = True
     ratio_k = cc.ratio_core.max(axis=1) if W.size else np.zeros(K.size)
-    # two core exponents closer than their shifts (next to a fold or a torus point: the
-    # multiplier 1 or a pair nearly double) mix at order shift / gap, which the diagonal
-    # shifts leave out: that ratio counts too
-    gaps = np.abs(cc.beta[:, None] - cc.beta[None, :]) + np.diag(np.full(K.size, np.inf))
-    size, gap = np.abs(cc.shift_core), np.min(gaps, axis=1) if K.size > 1 else None
-    if gap is None:
-        mixing = np.zeros(K.size)
-    else:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mixing = np.where(size == 0.0, 0.0, size / gap)
-        mixing[np.isnan(mixing)] = np.inf
-    est_k = period * np.abs(cc.shift_core) * np.maximum(ratio_k, mixing)
-    # a core multiplier left uncertified: its strongest partner joins the core
-    bad_k = (ratio_k >= ratio_tol) | ((est_k >= estimate_tol)
-                                      & (np.abs(mu_core) > SMALL_MULTIPLIER))
-    for j in np.nonzero(bad_k)[0]:
-        if W.size:
-            add[W[int(np.argmax(cc.ratio_core[j]))]] = True
-    return _Split(mu_core, trivial, mu_other, est_k, est_w, paired, add)
+    est_k = period * np.sum(np.abs(cc.effective), axis=1) * ratio_k
+    est_k[~np.isfinite(est_k)] = np.inf
+    # in the mixed basis an error e of the matrix moves eigenvalue i by up to kappa_i e,
+    # kappa_i its condition number: large where two core multipliers are nearly double (a
+    # fold), where the second order alone is not enough
+    est_mixed = est_k[origin] * eigenvalue_condition(mix)
+    # a core multiplier left uncertified: the others that shift it most join the core (half
+    # the core's size more per round)
+    bad = (ratio_k[origin] >= ratio_tol) | ((est_mixed >= estimate_tol)
+                                           & (np.abs(mu_core) > SMALL_MULTIPLIER))
+    if bad.any() and W.size:
+        weight = cc.weight_core[np.unique(origin[bad])].sum(axis=0)
+        count = min(W.size, max(2, K.size // 2))
+        add[W[np.argsort(-weight, kind="stable")[:count]]] = True
+    worst = 0.0
+    for est, ratio, flagged in ((est_mixed, ratio_k[origin], bad), (est_w, ratio_w, bad_w)):
+        if flagged.any():
+            worst = max(worst, float(np.max(np.where(ratio[flagged] >= ratio_tol, np.inf,
+                                                     est[flagged]))))
+    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add, worst)
+
+
+def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
+    """kappa_i = |x_i| |y_i| / |y_i^H x_i| of each eigenvalue of a matrix with right
+    eigenvectors ``vectors`` (columns x_i; the left ones y_i^H the rows of its inverse)."""
+    left = np.linalg.inv(vectors)
+    return (np.linalg.norm(vectors, axis=0) * np.linalg.norm(left, axis=1)
+            / np.abs(np.sum(left.T * vectors, axis=0)))
 
 
 def reduced_floquet(
