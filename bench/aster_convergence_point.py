@@ -134,7 +134,7 @@ def main() -> None:
                 row.update(stable=bool(floquet.stable), floquet=type(floquet).__name__,
                            max_multiplier=float(np.max(np.abs(floquet.nontrivial))))
                 if hasattr(floquet, "core"):
-                    row.update(core=int(np.sum(floquet.core)),
+                    row.update(core=int(np.sum(floquet.core)), paired=int(floquet.paired),
                                predicted_error=float(floquet.predicted_error),
                                coupling_error=float(floquet.coupling_error))
             if floquet is not None and N <= a.compare_monodromy:
@@ -152,7 +152,8 @@ def main() -> None:
         rows.append(row)
         stability = ("stability not computed, " if "stable" not in row else
                      f"{'stable' if row['stable'] else 'unstable'} ({row['floquet']}"
-                     + (f", core {row['core']}" if "core" in row else "")
+                     + (f", core {row['core']}, pairs {row['paired'] // 2}" if "core" in row
+                        else "")
                      + f", max |mu| {row['max_multiplier']:.6f}), ")
         if "band_difference" in row:
             stability += (f"monodromy {row['monodromy_cpu_s']:.1f} s CPU, band multipliers "

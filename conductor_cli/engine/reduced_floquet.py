@@ -92,12 +92,14 @@ class ReducedFloquetResult(FloquetResult):
                      |mu| > 0.5 (their coupling with the perturbed ones, in |mu| / |mu|)
     predicted_error  largest estimate of the neglected terms of the perturbed multipliers
                      with |mu| > 0.5
+    paired           how many perturbed multipliers came from conjugate-pair monodromies
     """
 
     core: np.ndarray | None = None
     converged: bool = True
     coupling_error: float = 0.0
     predicted_error: float = 0.0
+    paired: int = 0
 
 
 def core_set(lam: np.ndarray, ratio: np.ndarray, estimate: np.ndarray, omega: float,
@@ -284,7 +286,6 @@ class _Split:
     estimate_other: np.ndarray
     paired: np.ndarray  # mask over the others: resolved as a conjugate pair
     add: np.ndarray  # mask over all exponents: uncertified others, to join the core
-    worst: float  # the largest estimate (or inf for a ratio) of what is left uncertified
 
 
 def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -368,12 +369,7 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
         weight = cc.weight_core[np.unique(origin[bad])].sum(axis=0)
         count = min(W.size, max(2, K.size // 2))
         add[W[np.argsort(-weight, kind="stable")[:count]]] = True
-    worst = 0.0
-    for est, ratio, flagged in ((est_mixed, ratio_k[origin], bad), (est_w, ratio_w, bad_w)):
-        if flagged.any():
-            worst = max(worst, float(np.max(np.where(ratio[flagged] >= ratio_tol, np.inf,
-                                                     est[flagged]))))
-    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add, worst)
+    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add)
 
 
 def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
@@ -416,9 +412,10 @@ def reduced_floquet(
         mu_core = np.exp(lam[core] * period)
         core_trivial = int(np.argmin(np.abs(mu_core - 1.0)))
         mu_other = np.exp(lam[~core] * period)
-        converged, coupling, predicted = False, np.inf, np.inf
+        converged, coupling, predicted, paired = False, np.inf, np.inf, 0
     else:
         mu_core, core_trivial, mu_other = split.mu_core, split.core_trivial, split.mu_other
+        paired = int(split.paired.sum())
         big_k = np.abs(mu_core) > SMALL_MULTIPLIER
         big_w = np.abs(mu_other) > SMALL_MULTIPLIER
         converged = True
@@ -431,4 +428,4 @@ def reduced_floquet(
     trivial = int(np.nonzero(order == core_trivial)[0][0])
     return ReducedFloquetResult(
         multipliers=mu, trivial_index=trivial, core=is_core, converged=bool(converged),
-        coupling_error=coupling, predicted_error=predicted)
+        coupling_error=coupling, predicted_error=predicted, paired=paired)
