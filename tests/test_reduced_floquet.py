@@ -288,3 +288,15 @@ def test_floquet_core_with_a_constant_core_is_the_plain_second_order():
     assert np.allclose(cc.mu[order], np.exp(lam[K] * period), rtol=1e-12, atol=0)
     assert np.allclose(cc.shift_other, plain.correction(W, K), rtol=1e-9, atol=1e-13)
     assert np.allclose(cc.shift_core[order], plain.correction(K, W), rtol=1e-9, atol=1e-13)
+
+
+def test_a_core_of_every_exponent_is_the_monodromy():
+    """ratio_tol = 0 puts every exponent in the core (a small window can end so): nothing is
+    perturbed, and the multipliers are the full monodromy's (in the eigenbasis)."""
+    problem, orbits = _orbits(8)
+    for z, ws in orbits:
+        red = reduced_floquet(problem.hb, z, ws, ratio_tol=0.0, max_core=10**6)
+        assert red.converged and bool(np.all(red.core)) and red.paired == 0
+        ref = problem.monodromy_floquet(z, ws)
+        assert red.stable == ref.stable
+        assert abs(red.floquet_max - ref.floquet_max) < 1e-9

@@ -291,6 +291,8 @@ class _Split:
 def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
     """For each exponent in W the position in W of its conjugate partner, -1 when it is
     real (its own partner) or the partner is not in W or not mutual."""
+    if W.size == 0:
+        return np.zeros(0, dtype=int)
     lw = lam[W]
     part = np.argmin(np.abs(lw[:, None] - np.conj(lw)[None, :]), axis=1)
     ok = (part != np.arange(W.size)) & (part[part] == np.arange(W.size))
@@ -357,10 +359,11 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
     ratio_k = cc.ratio_core.max(axis=1) if W.size else np.zeros(K.size)
     est_k = period * np.sum(np.abs(cc.effective), axis=1) * ratio_k
     est_k[~np.isfinite(est_k)] = np.inf
-    # in the mixed basis an error e of the matrix moves eigenvalue i by up to kappa_i e,
-    # kappa_i its condition number: large where two core multipliers are nearly double (a
-    # fold), where the second order alone is not enough
-    est_mixed = est_k[origin] * eigenvalue_condition(mix)
+    # an error e of the matrix moves eigenvalue i by up to kappa_i e, kappa_i its condition
+    # number (of the core's eigenvectors in the averaged Jacobian's eigenbasis, the core's
+    # own Floquet basis and the mixing together): large where two core multipliers are
+    # nearly double (a fold), where the second order alone is not enough
+    est_mixed = est_k[origin] * eigenvalue_condition(vectors)
     # a core multiplier left uncertified: the others that shift it most join the core (half
     # the core's size more per round)
     bad = (ratio_k[origin] >= ratio_tol) | ((est_mixed >= estimate_tol)
