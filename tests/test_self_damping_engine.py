@@ -128,18 +128,25 @@ def _compare_solvers(N: int):
 
 def _compare_reduced_with_monodromy(N: int):
     """Every point of the structured lock-in branch: the band multipliers
-    (0.9 < |mu| < 1.1) of the reduced method and the full monodromy agree to 1e-6."""
+    (0.9 < |mu| < 1.1) of the reduced method and the full monodromy agree to 1e-6 where the
+    reduced method certifies them, which is everywhere but at most one located fold."""
     branch = next(b for b in _families(N)["structured"] if b.family == "lock-in")
     assert branch.discretisation["floquet"].startswith("reduced")
     problem = PeriodicOrbitProblem(ConductorModel(ModelParams.from_dict(
         {"beam_modes": N, "self_damping": TERM})), SolverSettings(harmonics=6))
-    worst, compared = 0.0, 0
+    worst, compared, unconverged = 0.0, 0, 0
     for point in branch.points:
         if point.floquet is None or abs(point.observables.amplitude) < 1e-3:
             continue  # the Hopf row: a zero orbit
         ref = problem.monodromy_floquet(point.z, point.omega_s)
         red = reduced_floquet(problem.hb, point.z, point.omega_s)
-        assert isinstance(red, ReducedFloquetResult) and red.converged
+        assert isinstance(red, ReducedFloquetResult)
+        if not red.converged:
+            # only at a located fold (the multiplier 1 double: measured at the N = 8 fold),
+            # where the method says so and the caller takes the monodromy
+            assert not point.regular
+            unconverged += 1
+            continue
         for x, y in ((ref, red), (red, ref)):
             band = x.nontrivial[(np.abs(x.nontrivial) > 0.9) & (np.abs(x.nontrivial) < 1.1)]
             worst = max([worst] + [float(np.min(np.abs(y.nontrivial - mu))) for mu in band])
@@ -147,7 +154,7 @@ def _compare_reduced_with_monodromy(N: int):
         if point.regular:
             assert red.stable == ref.stable
         compared += 1
-    assert compared >= 5
+    assert compared >= 5 and unconverged <= 1
     assert worst < 1e-6
     return worst
 
