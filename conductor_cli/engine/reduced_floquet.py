@@ -286,7 +286,6 @@ class _Split:
     estimate_other: np.ndarray
     paired: np.ndarray  # mask over the others: resolved as a conjugate pair
     add: np.ndarray  # mask over all exponents: uncertified others, to join the core
-    worst: float  # the largest estimate left uncertified (inf: a ratio >= ratio_tol)
 
 
 def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -373,12 +372,7 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
         weight = cc.weight_core[np.unique(origin[bad])].sum(axis=0)
         count = min(W.size, max(2, K.size // 2))
         add[W[np.argsort(-weight, kind="stable")[:count]]] = True
-    worst = 0.0
-    for est, ratio, flagged in ((est_mixed, ratio_k[origin], bad), (est_w, ratio_w, bad_w)):
-        if flagged.any():
-            worst = max(worst, float(np.max(np.where(ratio[flagged] >= ratio_tol, np.inf,
-                                                     est[flagged]))))
-    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add, worst)
+    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add)
 
 
 def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
@@ -406,7 +400,7 @@ def reduced_floquet(
     # the orbit's direction f(x(0)) in the eigen coordinates picks the trivial multiplier
     # when two lie near 1 (at a fold), as for the full monodromy
     flow_all = V_inv @ hb.model.rhs(hb.evaluate(C, [0.0])[:, 0], omega_s)
-    split, worst = None, np.inf
+    split = None
     for _ in range(max_rounds):
         if core.sum() > max_core:
             split = None
@@ -415,10 +409,6 @@ def reduced_floquet(
                        estimate_tol)
         if not split.add.any():
             break
-        if np.isfinite(worst) and split.worst >= worst:
-            break  # the larger core did not lower the worst estimate: give up (the caller
-            # takes another method) instead of growing it further
-        worst = split.worst
         core = conjugate_closure(lam, core | split.add)
     if split is None or split.add.any():
         # not resolved: the averaged exponents, flagged (the caller takes another method)
