@@ -383,6 +383,46 @@ def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
             / np.abs(np.sum(left.T * vectors, axis=0)))
 
 
+#: the plain split (core by the plain estimate, the rest by the plain second order) is tried
+#: first when it leaves at most this many core exponents
+PLAIN_MAX_CORE = 8
+#: its tolerances (the method before the Floquet core): estimate and left-out coupling
+PLAIN_ESTIMATE_TOL = 1e-10
+PLAIN_COUPLING_TOL = 1e-6
+
+
+def _plain_result(lam, M, pairs: PairTerms, omega, steps, flow_all, ratio_tol, max_core
+                  ) -> ReducedFloquetResult | None:
+    """The cheap split for orbits whose weak exponents barely feel the core (the paper's
+    problem): a core of the exponents the plain second order does not certify to
+    PLAIN_ESTIMATE_TOL, its monodromy, the others' plain second-order values; None when that
+    core exceeds PLAIN_MAX_CORE (or max_core) or its left-out coupling T |sum_{f, k} term| exceeds
+    PLAIN_COUPLING_TOL (then the Floquet-core method below)."""
+    period = 2.0 * np.pi / omega
+    corr = pairs.total.sum(axis=1)
+    ratio = np.max(pairs.ratio, axis=1)
+    estimate = period * np.abs(corr) * ratio
+    core = core_set(lam, ratio, estimate, omega, ratio_tol, PLAIN_ESTIMATE_TOL)
+    if core.sum() > min(PLAIN_MAX_CORE, max_core):
+        return None
+    K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
+    coupling = float(np.max(np.abs(pairs.correction(K, W)))) * period if W.size else 0.0
+    if not coupling < PLAIN_COUPLING_TOL:
+        return None
+    mu_core, vectors = np.linalg.eig(core_monodromy(lam, M, core, omega, steps))
+    core_trivial = _trivial_index(mu_core, vectors, flow_all[core])
+    mu_other = np.exp((lam[W] + corr[W]) * period)
+    big = np.abs(mu_other) > SMALL_MULTIPLIER
+    predicted = float(np.max(estimate[W][big])) if big.any() else 0.0
+    mu = np.concatenate([mu_core, mu_other])
+    is_core = np.arange(mu.size) < mu_core.size
+    order = np.argsort(-np.abs(mu), kind="stable")
+    trivial = int(np.nonzero(order == core_trivial)[0][0])
+    return ReducedFloquetResult(
+        multipliers=mu[order], trivial_index=trivial, core=is_core[order], converged=True,
+        coupling_error=coupling, predicted_error=predicted)
+
+
 def reduced_floquet(
     hb: HarmonicBalance, z: np.ndarray, omega_s: float, steps: int = 256,
     ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int = 40,
@@ -400,6 +440,9 @@ def reduced_floquet(
     # the orbit's direction f(x(0)) in the eigen coordinates picks the trivial multiplier
     # when two lie near 1 (at a fold), as for the full monodromy
     flow_all = V_inv @ hb.model.rhs(hb.evaluate(C, [0.0])[:, 0], omega_s)
+    plain = _plain_result(lam, M, pairs, omega, steps, flow_all, ratio_tol, max_core)
+    if plain is not None:
+        return plain
     split = None
     for _ in range(max_rounds):
         if core.sum() > max_core:
