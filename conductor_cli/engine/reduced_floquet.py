@@ -29,6 +29,11 @@ Derivation: docs/continuation.md, section 9b. In the eigenbasis of the averaged 
   (beta_j - lambda_c + i k omega)`` (G_k, H_k the harmonics of G, H over the Magnus grid;
   k = 0 included: the core's Floquet solutions vary along the orbit).
 
+A plain split is tried first (:func:`_plain_result`): the core of the exponents the plain
+second order does not certify to 1e-10; when it has at most PLAIN_MAX_CORE exponents and
+its left-out coupling is below 1e-6 (the paper's orbits), its monodromy and the plain values
+of the others are the result.
+
 Unlike the plain second order around the averaged Jacobian (``second_order``), the core
 enters as its exact Floquet solutions, not as exponents of the average: a weak mode coupled
 to the wake through the strongly modulated wake is right to second order in its own coupling
