@@ -177,6 +177,31 @@ def eigenbasis_harmonics(hb: HarmonicBalance, C: np.ndarray, omega_s: float, V: 
     )
 
 
+def _negligible_harmonic(pos: np.ndarray, neg: np.ndarray, diff: np.ndarray, k: float,
+                         size_period: float, negligible: float) -> bool:
+    """The skip test of :func:`second_order` for the harmonic pair M_k = ``pos``, M_-k =
+    ``neg`` (k in rad/time): with m_+- = max |M_+-k| and g the smallest |diff +- i k|, the
+    harmonic changes no term by more than (2d T) m_+ m_- / g (``size_period`` = 2d T) and no
+    ratio beyond sqrt(m_+ m_-) / g."""
+    if negligible <= 0:
+        return False
+    bound = float(np.max(np.abs(pos)) * np.max(np.abs(neg)))
+    gap_min = min(float(np.min(np.abs(diff + 1j * k))), float(np.min(np.abs(diff - 1j * k))))
+    return bool(gap_min > 0 and bound * size_period / gap_min < negligible
+                and np.sqrt(bound) / gap_min < 1e-8)
+
+
+def _harmonics_kept(M: EigenbasisHarmonics, omega: float, diff: np.ndarray,
+                    size_period: float, negligible: float):
+    """(k omega, M_k, M_-k) for k = 1..2H, without the harmonics :func:`_negligible_harmonic`
+    skips."""
+    for i in range(M.count):
+        k = (i + 1) * omega
+        pos, neg = M.matrix(i), M.matrix(i, True)
+        if not _negligible_harmonic(pos, neg, diff, k, size_period, negligible):
+            yield k, pos, neg
+
+
 def second_order(lam: np.ndarray, M: EigenbasisHarmonics, omega: float, period: float,
                  rows: np.ndarray | None = None, chunk: int = 48,
                  negligible: float = 1e-15) -> PerturbedExponents:
@@ -196,15 +221,7 @@ def second_order(lam: np.ndarray, M: EigenbasisHarmonics, omega: float, period: 
     ratio2 = np.zeros(rows.size)
     diff = lam[rows, None] - lam[None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
-        for i in range(M.count):
-            k = (i + 1) * omega
-            pos, neg = M.matrix(i), M.matrix(i, True)
-            bound = float(np.max(np.abs(pos)) * np.max(np.abs(neg)))
-            gap_min = min(float(np.min(np.abs(diff + 1j * k))),
-                          float(np.min(np.abs(diff - 1j * k))))
-            if (negligible > 0 and gap_min > 0 and bound * lam.size / gap_min * period
-                    < negligible and np.sqrt(bound) / gap_min < 1e-8):
-                continue
+        for k, pos, neg in _harmonics_kept(M, omega, diff, lam.size * period, negligible):
             for start in range(0, rows.size, chunk):
                 part = rows[start:start + chunk]
                 sl = slice(start, start + part.size)
@@ -260,15 +277,7 @@ def pair_terms(lam: np.ndarray, M: EigenbasisHarmonics, omega: float, period: fl
     ratio2 = np.zeros((n, n))
     diff = lam[:, None] - lam[None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
-        for i in range(M.count):
-            k = (i + 1) * omega
-            pos, neg = M.matrix(i), M.matrix(i, True)
-            bound = float(np.max(np.abs(pos)) * np.max(np.abs(neg)))
-            gap_min = min(float(np.min(np.abs(diff + 1j * k))),
-                          float(np.min(np.abs(diff - 1j * k))))
-            if (negligible > 0 and gap_min > 0 and bound * n / gap_min * period
-                    < negligible and np.sqrt(bound) / gap_min < 1e-8):
-                continue
+        for k, pos, neg in _harmonics_kept(M, omega, diff, lam.size * period, negligible):
             for num, sign in ((neg * pos.T, 1.0), (pos * neg.T, -1.0)):
                 gap = diff + 1j * (sign * k)
                 term = num / gap
