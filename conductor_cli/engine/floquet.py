@@ -101,7 +101,8 @@ def magnus_monodromy(
     h = period / steps
     t0 = h * np.arange(steps)
     times = (t0[:, None] + h * _GAUSS[None, :]).ravel()
-    n = int(np.asarray(jacobian_at(times[:1])).shape[-1])
+    n = (scaling.size if scaling is not None  # else one extra sample for the size
+         else int(np.asarray(jacobian_at(times[:1])).shape[-1]))
     chunk = max(1, min(steps, MONODROMY_CHUNK_BYTES // (2 * 8 * n * n)))
     product = None
     for start in range(0, steps, chunk):  # one chunk of steps at a time (memory)
