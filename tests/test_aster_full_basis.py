@@ -149,6 +149,9 @@ def test_aster_reduced_stability_at_a_hard_orbit_says_so_or_is_right():
     red = reduced_floquet(problem._hb(point.omega_s), z, problem._omega_s(point.omega_s))
     if red.converged:
         assert _band_distance(red, mono) < 1e-6
+    else:  # an unresolved result carries no error figures and is never what the problem uses
+        assert red.coupling_error == np.inf and red.predicted_error == np.inf
     got = problem.floquet(z, point.omega_s)
+    assert getattr(got, "converged", True)
     assert got.stable == mono.stable
     assert _band_distance(got, mono) < 1e-6
