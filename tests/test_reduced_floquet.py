@@ -144,24 +144,66 @@ def test_continuation_with_reduced_stability_matches_the_monodromy():
 
 def test_reduced_method_reports_a_core_it_does_not_resolve_and_falls_back():
     """With max_core below the core's size the result says converged False; the problem's
-    floquet then takes the Hill method (or the monodromy), never the unconverged result."""
+    floquet then takes the Hill method (with the Floquet core allowed) or the monodromy
+    (below FLOQUET_CORE_MIN_STATES states), never the unconverged result."""
+    import conductor_cli.engine.problem as problem_module
+
     problem, orbits = _orbits(8)
     z, ws = orbits[0]
     red = reduced_floquet(problem.hb, z, ws, max_core=1)
     assert not red.converged and red.coupling_error == np.inf
+    assert red.split == "unresolved"
+    assert problem.model.n_states < problem_module.FLOQUET_CORE_MIN_STATES
     reduced = PeriodicOrbitProblem(problem.model, SolverSettings(stability="reduced"))
     ok = reduced.floquet(z, ws)
     assert isinstance(ok, ReducedFloquetResult) and ok.converged
-    import conductor_cli.engine.problem as problem_module
+    mono = reduced.monodromy_floquet(z, ws)
 
     original = problem_module.reduced_floquet
     problem_module.reduced_floquet = lambda *a, **k: original(*a, **k, max_core=1)
     try:
-        fallback = reduced.floquet(z, ws)
+        below = reduced.floquet(z, ws)
+        problem_module.FLOQUET_CORE_MIN_STATES, keep = 0, problem_module.FLOQUET_CORE_MIN_STATES
+        try:
+            fallback = reduced.floquet(z, ws)
+        finally:
+            problem_module.FLOQUET_CORE_MIN_STATES = keep
     finally:
         problem_module.reduced_floquet = original
+    assert not isinstance(below, ReducedFloquetResult)
+    assert np.array_equal(below.multipliers, mono.multipliers)
     assert isinstance(fallback, HillFloquetResult) and fallback.converged
     assert abs(fallback.floquet_max - ok.floquet_max) < 1e-8
+
+
+def test_small_systems_skip_the_floquet_core_and_take_the_monodromy():
+    """Below FLOQUET_CORE_MIN_STATES a plain split that does not converge (forced here by a
+    zero PLAIN_MAX_CORE: every default orbit passes it) is not followed by the Floquet core
+    (floquet_core=False: 'unresolved', converged False) and the problem takes the monodromy;
+    the same orbit with the core allowed is resolved by it, equal to that monodromy."""
+    import conductor_cli.engine.problem as problem_module
+    import conductor_cli.engine.reduced_floquet as reduced_floquet_module
+
+    problem, orbits = _orbits(8)
+    z, ws = orbits[0]
+    assert reduced_floquet(problem.hb, z, ws).split == "plain"
+    assert problem.model.n_states < problem_module.FLOQUET_CORE_MIN_STATES
+    reduced = PeriodicOrbitProblem(problem.model, SolverSettings(stability="reduced"))
+    keep = reduced_floquet_module.PLAIN_MAX_CORE
+    reduced_floquet_module.PLAIN_MAX_CORE = 0
+    try:
+        forced = reduced_floquet(problem.hb, z, ws, floquet_core=True)
+        skipped = reduced_floquet(problem.hb, z, ws, floquet_core=False)
+        taken = reduced.floquet(z, ws)
+    finally:
+        reduced_floquet_module.PLAIN_MAX_CORE = keep
+    assert forced.split == "floquet_core" and forced.converged
+    assert skipped.split == "unresolved" and not skipped.converged
+    assert not isinstance(taken, ReducedFloquetResult)
+    mono = reduced.monodromy_floquet(z, ws)
+    assert np.array_equal(taken.multipliers, mono.multipliers)
+    for mu in mono.multipliers[np.abs(mono.multipliers) > 0.9]:
+        assert np.min(np.abs(forced.multipliers - mu)) < 1e-6
 
 
 def test_skipped_harmonics_change_nothing():

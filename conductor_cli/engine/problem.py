@@ -186,6 +186,13 @@ def stability_method_for(setting: str, model: ConductorModel) -> str:
     return setting
 
 
+#: the reduced method's Floquet core (after the plain split failed) from this many states; below
+#: it the monodromy costs less than the core's rounds (bench/floquet_crossover.py, the Aster
+#: 1 m/s orbit: core 0.027 s vs monodromy 0.017 s at 28 states, 0.035 vs 0.046 s at 44, 0.043
+#: vs 0.137 s at 66; an envelope window of 26 states whose core took two rounds: 0.09 s vs
+#: 0.012 s)
+FLOQUET_CORE_MIN_STATES = 48
+
 HILL_MAX_REFINED = 8  # reduced fallback: Hill below this many uncertified exponents > 0.5
 
 
@@ -382,14 +389,17 @@ class PeriodicOrbitProblem:
     # -- orbit quantities ----------------------------------------------------------------
     def floquet(self, z: np.ndarray, omega_s: float) -> FloquetResult:
         """Floquet multipliers of the orbit z at omega_s by the resolved ``settings.stability``:
-        'reduced' (reduced_floquet.py) when it accounts for every multiplier to its
-        tolerance, else 'hill' (hill_floquet.py) when it does, else the monodromy."""
+        'reduced' (reduced_floquet.py; its Floquet core from FLOQUET_CORE_MIN_STATES states,
+        below them the monodromy when the plain split does not converge) when it accounts
+        for every multiplier to its tolerance, else 'hill' (hill_floquet.py) when it does,
+        else the monodromy."""
         if self.stability == "reduced":
+            core = self.model.n_states >= FLOQUET_CORE_MIN_STATES
             result = reduced_floquet(self._hb(omega_s), z, self._omega_s(omega_s),
-                                     steps=self.settings.floquet_steps)
+                                     steps=self.settings.floquet_steps, floquet_core=core)
             if result.converged:
                 return result
-            if _hill_would_refine_many(result):
+            if not core or _hill_would_refine_many(result):
                 return self.monodromy_floquet(z, omega_s)
         if self.stability in ("reduced", "hill"):
             result = hill_floquet(self._hb(omega_s), z, self._omega_s(omega_s))

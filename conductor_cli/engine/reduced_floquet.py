@@ -98,6 +98,9 @@ class ReducedFloquetResult(FloquetResult):
     predicted_error  largest estimate of the neglected terms of the perturbed multipliers
                      with |mu| > 0.5
     paired           how many perturbed multipliers came from conjugate-pair monodromies
+    split            which split made it: 'plain' (the plain split), 'floquet_core' (the
+                     Floquet core), 'unresolved' (neither converged: the averaged exponents,
+                     ``converged`` False)
     """
 
     core: np.ndarray | None = None
@@ -105,6 +108,7 @@ class ReducedFloquetResult(FloquetResult):
     coupling_error: float = 0.0
     predicted_error: float = 0.0
     paired: int = 0
+    split: str = "plain"
 
 
 def core_set(lam: np.ndarray, ratio: np.ndarray, estimate: np.ndarray, omega: float,
@@ -431,9 +435,11 @@ def _plain_result(lam, M, pairs: PairTerms, omega, steps, flow_all, ratio_tol, m
 def reduced_floquet(
     hb: HarmonicBalance, z: np.ndarray, omega_s: float, steps: int = 256,
     ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int = 40,
-    max_rounds: int = 6,
+    max_rounds: int = 6, floquet_core: bool = True,
 ) -> ReducedFloquetResult:
-    """Floquet multipliers of the orbit z at omega_s by the method of the module docstring."""
+    """Floquet multipliers of the orbit z at omega_s by the method of the module docstring;
+    ``floquet_core=False`` stops after the plain split (unresolved when it does not
+    converge: for small systems whose monodromy costs less than the Floquet core's rounds)."""
     C, omega = hb.split(z)
     period = 2.0 * np.pi / omega
     lam, V = np.linalg.eig(averaged_jacobian(hb, C, omega_s))
@@ -449,7 +455,7 @@ def reduced_floquet(
     if plain is not None:
         return plain
     split = None
-    for _ in range(max_rounds):
+    for _ in range(max_rounds if floquet_core else 0):
         if core.sum() > max_core:
             split = None
             break
@@ -464,7 +470,9 @@ def reduced_floquet(
         core_trivial = int(np.argmin(np.abs(mu_core - 1.0)))
         mu_other = np.exp(lam[~core] * period)
         converged, coupling, predicted, paired = False, np.inf, np.inf, 0
+        how = "unresolved"
     else:
+        how = "floquet_core"
         mu_core, core_trivial, mu_other = split.mu_core, split.core_trivial, split.mu_other
         paired = int(split.paired.sum())
         big_k = np.abs(mu_core) > SMALL_MULTIPLIER
@@ -479,4 +487,4 @@ def reduced_floquet(
     trivial = int(np.nonzero(order == core_trivial)[0][0])
     return ReducedFloquetResult(
         multipliers=mu, trivial_index=trivial, core=is_core, converged=bool(converged),
-        coupling_error=coupling, predicted_error=predicted, paired=paired)
+        coupling_error=coupling, predicted_error=predicted, paired=paired, split=how)
