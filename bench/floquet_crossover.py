@@ -18,6 +18,7 @@ Results: bench/results/floquet_crossover.json.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import sys
@@ -93,10 +94,14 @@ def main() -> None:
             print(f"{basis[0]}..{basis[-1]}: not converged", flush=True)
             continue
         hb, w, steps = problem._hb(ws), problem._omega_s(ws), case.settings.floquet_steps
-        t_core, core = median_cpu(lambda: reduced_floquet(hb, z, w, steps=steps), a.repeat)
+        args = (hb, z, w)
+        t_core, core = median_cpu(
+            functools.partial(reduced_floquet, *args, steps=steps), a.repeat)
         t_plain, _ = median_cpu(
-            lambda: reduced_floquet(hb, z, w, steps=steps, floquet_core=False), a.repeat)
-        t_mono, mono = median_cpu(lambda: problem.monodromy_floquet(z, ws), a.repeat)
+            functools.partial(reduced_floquet, *args, steps=steps, floquet_core=False),
+            a.repeat)
+        t_mono, mono = median_cpu(
+            functools.partial(problem.monodromy_floquet, z, ws), a.repeat)
         row = {"basis": [basis[0], basis[-1]], "N": len(basis), "states": model.n_states,
                "split": core.split, "converged": bool(core.converged),
                "reduced_cpu_s": t_core, "plain_only_cpu_s": t_plain,

@@ -188,8 +188,8 @@ def stability_method_for(setting: str, model: ConductorModel) -> str:
 
 #: the reduced method's Floquet core (after the plain split failed) from this many states; below
 #: it the monodromy costs less than the core's rounds (bench/floquet_crossover.py, the Aster
-#: 1 m/s orbit: core 0.027 s vs monodromy 0.017 s at 28 states, 0.035 vs 0.046 s at 44, 0.043
-#: vs 0.137 s at 66; an envelope window of 26 states whose core took two rounds: 0.09 s vs
+#: 1 m/s orbit: core 0.027 s vs monodromy 0.017 s at 28 states, 0.034 vs 0.047 s at 44, 0.043
+#: vs 0.133 s at 66; an envelope window of 26 states whose core took two rounds: 0.09 s vs
 #: 0.012 s)
 FLOQUET_CORE_MIN_STATES = 48
 
