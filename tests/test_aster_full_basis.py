@@ -139,8 +139,8 @@ def test_aster_reduced_stability_at_a_hard_orbit_says_so_or_is_right():
     """The window's largest stable orbit carried to 1..40 (the lock-in pair's multipliers
     1.000064 and 0.997691 nearly double): the reduced method either certifies its multipliers
     and they equal the monodromy's to 1e-6, or says it did not converge, and the problem's
-    multipliers are then the monodromy's. Measured: not converged (the core reached 46 of at
-    most 40), so the problem took the monodromy."""
+    multipliers are then the monodromy's. Measured: not converged (the core reached 46, its
+    limit of half the 92 exponents, without certifying), so the problem took the monodromy."""
     from conductor_cli.engine.reduced_floquet import reduced_floquet
 
     point, window_model = _window_point()
@@ -155,3 +155,43 @@ def test_aster_reduced_stability_at_a_hard_orbit_says_so_or_is_right():
     assert getattr(got, "converged", True)
     assert got.stable == mono.stable
     assert _band_distance(got, mono) < 1e-6
+
+
+def _pair_near_one(mu: np.ndarray) -> np.ndarray:
+    return mu[np.argsort(np.abs(mu - 1.0), kind="stable")[:2]]
+
+
+@pytest.mark.slow
+def test_aster_fold_branch_stability_with_the_fold_pair_certified_as_a_block():
+    """The lock-in branch in 1..40 over 1.012-1.022 m/s, through both folds (78 orbits,
+    most with the trivial multiplier and the amplitude's nearly double). At every orbit the
+    problem's stability equals the full monodromy's. Where it took the reduced method (at
+    least 60 orbits; measured 71 with the fold pair certified as a block, 28 before), every
+    other band multiplier is within 1e-6 of the monodromy's, the pair's sum and product are
+    within 1e-6 of the monodromy pair's (measured <= 1.5e-8), and the pair's own estimate
+    pair_error is reported (measured: at 69). The two multipliers of the pair are not
+    compared one by one: next to a fold they are ill-conditioned for the monodromy too (256
+    vs 1024 steps: up to 2.1e-5, bench/fold_pair_conditioning.py)."""
+    from conductor_cli.engine.reduced_floquet import ReducedFloquetResult
+
+    case = study_for(40, (1.012, 1.022)).case()
+    branch = next(b for b in compute_families(case) if b.family == "lock-in")
+    problem = PeriodicOrbitProblem(ConductorModel(case.params), case.settings)
+    reduced = blocks = 0
+    assert len(branch.points) >= 60
+    assert sum("fold" in p.bifurcation for p in branch.points) == 2
+    for p in branch.points:
+        mono = problem.monodromy_floquet(p.z, p.omega_s)
+        assert p.floquet.stable == mono.stable
+        if not isinstance(p.floquet, ReducedFloquetResult):
+            continue
+        assert p.floquet.converged
+        reduced += 1
+        blocks += p.floquet.pair_error > 0
+        pair, ref = _pair_near_one(p.floquet.multipliers), _pair_near_one(mono.multipliers)
+        assert abs(pair.sum() - ref.sum()) < 1e-6 and abs(pair.prod() - ref.prod()) < 1e-6
+        mu = mono.multipliers
+        for x in mu[(np.abs(mu) > 0.9) & (np.abs(mu) < 1.1)]:
+            if np.min(np.abs(ref - x)) > 0:
+                assert np.min(np.abs(p.floquet.multipliers - x)) < 1e-6
+    assert reduced >= 60 and blocks >= 50

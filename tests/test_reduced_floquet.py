@@ -342,3 +342,60 @@ def test_a_core_of_every_exponent_is_the_monodromy():
         ref = problem.monodromy_floquet(z, ws)
         assert red.stable == ref.stable
         assert abs(red.floquet_max - ref.floquet_max) < 1e-9
+
+
+def test_block_condition_bounds_the_trace_of_a_nearly_double_pair():
+    """Two nearly double eigenvalues with nearly parallel eigenvectors: each alone has a
+    large condition number, the pair's spectral projector a modest norm, and a perturbation
+    E of size e moves the pair's mean by |tr(P E)| / 2 <= ||P|| e (to first order), while
+    each eigenvalue moves by far more than e."""
+    from conductor_cli.engine.reduced_floquet import block_condition, eigenvalue_condition
+
+    rng = np.random.default_rng(7)
+    vectors = np.eye(4)
+    vectors[:, 1] = vectors[:, 0] + 1e-4 * np.array([0.0, 1.0, 0.3, 0.0])
+    lam = np.array([0.0, 1e-5, 0.7, -0.4])
+    A = vectors @ np.diag(lam) @ np.linalg.inv(vectors)
+    kappa = eigenvalue_condition(vectors)
+    P = block_condition(vectors, [0, 1])
+    assert kappa[0] > 1e3 and kappa[1] > 1e3 and P < 20.0
+    assert abs(block_condition(vectors, [2]) - kappa[2]) < 1e-12 * kappa[2]
+    e = 1e-10
+    moved_pair = moved_one = 0.0
+    for _ in range(20):
+        E = rng.standard_normal((4, 4))
+        E *= e / np.linalg.norm(E, 2)
+        mu = np.linalg.eigvals(A + E)
+        near = mu[np.argsort(np.abs(mu))[:2]]
+        moved_pair = max(moved_pair, abs(near.sum() - lam[:2].sum()) / 2)
+        moved_one = max(moved_one, float(np.max(np.abs(np.sort_complex(near)
+                                                       - np.sort_complex(lam[:2])))))
+    assert moved_pair <= 1.01 * P * e
+    assert moved_one > 10 * e
+
+
+def test_fold_pair_certificate_only_when_the_block_and_the_stability_are_certain():
+    """The trivial multiplier and its nearest core partner within FOLD_PAIR_NEAR get the block
+    estimate and pair_error their own larger estimate; not when the partner's own estimate
+    reaches the unit circle (the stability undecided), when an own estimate reaches half the
+    gap (the two could meet), when the block estimate is above the tolerance, or when no
+    partner is near."""
+    from conductor_cli.engine.reduced_floquet import FOLD_PAIR_NEAR, _fold_pair_certificate
+
+    vectors = np.eye(3)
+    rows = np.array([2e-9, 3e-9, 1e-9])
+    own = np.array([4e-8, 5e-6, 1e-9])
+    mu = np.array([1.0, 1.0 + 3e-4, 0.5])
+    out, err = _fold_pair_certificate(mu, 0, vectors, rows, own, 1e-7)
+    assert err == 5e-6 and np.allclose(out, [3e-9, 3e-9, 1e-9], rtol=1e-12)
+    undecided = np.array([1.0, (1.0 + 1e-6) * np.exp(3e-4j), 0.5])  # |mu| - 1 below 5e-6
+    out, err = _fold_pair_certificate(undecided, 0, vectors, rows, own, 1e-7)
+    assert err == 0.0 and np.array_equal(out, own)
+    out, err = _fold_pair_certificate(mu, 0, vectors, rows * 100, own, 1e-7)
+    assert err == 0.0 and np.array_equal(out, own)
+    colliding = np.array([1.0, 1.0 + 8e-6, 0.5])  # own 5e-6 above half the gap
+    out, err = _fold_pair_certificate(colliding, 0, vectors, rows, own, 1e-7)
+    assert err == 0.0 and np.array_equal(out, own)
+    far = np.array([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5])
+    out, err = _fold_pair_certificate(far, 0, vectors, rows, own, 1e-7)
+    assert err == 0.0 and np.array_equal(out, own)

@@ -48,7 +48,11 @@ resonance when ``2 Im lambda_c`` is near a multiple of omega: the Mathieu-type c
 beam mode through the stretching) and the second-order terms from outside the pair on its
 diagonal; its estimate is then that of the outside terms. A core exponent closer to another
 than its own shift (next to a fold or a torus point, where a multiplier is nearly double)
-counts the ratio shift / gap too. An exponent still with ``ratio >= ratio_tol``, or with
+counts the ratio shift / gap too. The trivial multiplier and a
+core multiplier within FOLD_PAIR_NEAR of it (next to a fold) are certified as a block
+(:func:`_fold_pair_certificate`: their estimate times the norm of the spectral projector
+onto the pair, and a stability they decide for certain), each of the two then known to
+``pair_error``. An exponent still with ``ratio >= ratio_tol``, or with
 ``estimate >= estimate_tol`` and |mu| > 0.5, joins the core (a core exponent so: its
 strongest partner), and the split is made again (at most ``max_rounds``). ``converged`` is
 False (the caller then uses another method) when the core exceeds ``max_core`` or the rounds
@@ -101,6 +105,9 @@ class ReducedFloquetResult(FloquetResult):
     split            which split made it: 'plain' (the plain split), 'floquet_core' (the
                      Floquet core), 'unresolved' (neither converged: the averaged exponents,
                      ``converged`` False)
+    pair_error       0, or for a fold pair certified as a block (the trivial multiplier and
+                     a nearly double partner: its trace and the stability it decides are
+                     certified to the tolerance) the estimate of each of its two multipliers
     """
 
     core: np.ndarray | None = None
@@ -109,6 +116,7 @@ class ReducedFloquetResult(FloquetResult):
     predicted_error: float = 0.0
     paired: int = 0
     split: str = "plain"
+    pair_error: float = 0.0
 
 
 def core_set(lam: np.ndarray, ratio: np.ndarray, estimate: np.ndarray, omega: float,
@@ -295,6 +303,7 @@ class _Split:
     estimate_other: np.ndarray
     paired: np.ndarray  # mask over the others: resolved as a conjugate pair
     add: np.ndarray  # mask over all exponents: uncertified others, to join the core
+    pair_error: float = 0.0  # bound on each multiplier of a fold pair certified as a block
 
 
 def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -373,6 +382,8 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
     # own Floquet basis and the mixing together): large where two core multipliers are
     # nearly double (a fold), where the second order alone is not enough
     est_mixed = est_k[origin] * eigenvalue_condition(vectors)
+    est_mixed, pair_error = _fold_pair_certificate(mu_core, trivial, vectors, est_k[origin],
+                                                   est_mixed, estimate_tol)
     # a core multiplier left uncertified: the others that shift it most join the core (half
     # the core's size more per round)
     bad = (ratio_k[origin] >= ratio_tol) | ((est_mixed >= estimate_tol)
@@ -381,7 +392,54 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
         weight = cc.weight_core[np.unique(origin[bad])].sum(axis=0)
         count = min(W.size, max(2, K.size // 2))
         add[W[np.argsort(-weight, kind="stable")[:count]]] = True
-    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add)
+    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add, pair_error)
+
+
+#: the largest core by default (at most half of the exponents)
+MAX_CORE = 64
+#: a core multiplier within this of the trivial one forms a fold pair with it (nearly double:
+#: next to a fold; docs/continuation.md section 9b)
+FOLD_PAIR_NEAR = 1e-2
+
+
+def block_condition(vectors: np.ndarray, cluster) -> float:
+    """||P||_2 of the spectral projector P = X_C Y_C^H onto the eigenvalues ``cluster`` of a
+    matrix with right eigenvectors ``vectors`` (Y^H their inverse): an error E of the matrix
+    moves the cluster's mean eigenvalue by |tr(P E)| / |C| <= ||P|| ||E|| (first order),
+    however close its eigenvalues are to each other (for one eigenvalue: its condition
+    number)."""
+    cluster = list(cluster)
+    left = np.linalg.inv(vectors)
+    return float(np.linalg.norm(vectors[:, cluster] @ left[cluster, :], 2))
+
+
+def _fold_pair_certificate(mu_core, trivial, vectors, est_rows, est_mixed, estimate_tol):
+    """(estimates, pair_error): the fold pair (the trivial multiplier and the core multiplier
+    nearest it, within FOLD_PAIR_NEAR) certified as a block when its block estimate
+    max(est_rows) ||P|| is below ``estimate_tol`` and the stability it decides is certain:
+    ||mu| - 1| of the partner above the partner's own estimate est_mixed (the estimate times
+    its eigenvalue condition number, which grows like 1 / gap there), and the larger own
+    estimate below half the gap between the two (first-order bounds); the pair's estimates
+    are then the block estimate and pair_error the larger of the two own estimates (what each
+    multiplier of the pair is known to). Otherwise unchanged, pair_error 0."""
+    others = [k for k in range(mu_core.size) if k != trivial]
+    if not others:
+        return est_mixed, 0.0
+    partner = min(others, key=lambda k: abs(mu_core[k] - mu_core[trivial]))
+    if not abs(mu_core[partner] - mu_core[trivial]) < FOLD_PAIR_NEAR:
+        return est_mixed, 0.0
+    pair = [trivial, partner]
+    gap = abs(mu_core[partner] - mu_core[trivial])
+    block = float(np.max(est_rows[pair])) * block_condition(vectors, pair)
+    own = float(np.max(est_mixed[pair]))
+    # the first-order bounds hold while the two cannot meet (own estimate below half the
+    # gap); the partner then stays on its side of the unit circle
+    certain = own < 0.5 * gap and abs(abs(mu_core[partner]) - 1.0) > est_mixed[partner]
+    if not (block < estimate_tol and certain and np.isfinite(own)):
+        return est_mixed, 0.0
+    out = est_mixed.copy()
+    out[pair] = block
+    return out, own
 
 
 def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
@@ -434,7 +492,7 @@ def _plain_result(lam, M, pairs: PairTerms, omega, steps, flow_all, ratio_tol, m
 
 def reduced_floquet(
     hb: HarmonicBalance, z: np.ndarray, omega_s: float, steps: int = 256,
-    ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int = 40,
+    ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int | None = None,
     max_rounds: int = 6, floquet_core: bool = True,
 ) -> ReducedFloquetResult:
     """Floquet multipliers of the orbit z at omega_s by the method of the module docstring;
@@ -443,6 +501,9 @@ def reduced_floquet(
     C, omega = hb.split(z)
     period = 2.0 * np.pi / omega
     lam, V = np.linalg.eig(averaged_jacobian(hb, C, omega_s))
+    # the Floquet core's limit: beyond half the exponents the whole monodromy costs about as
+    # much (the plain split keeps its own, PLAIN_MAX_CORE)
+    core_limit = min(MAX_CORE, lam.size // 2) if max_core is None else max_core
     V_inv = np.linalg.inv(V)
     M = eigenbasis_harmonics(hb, C, omega_s, V, V_inv)
     pairs = pair_terms(lam, M, omega, period)
@@ -451,12 +512,13 @@ def reduced_floquet(
     # the orbit's direction f(x(0)) in the eigen coordinates picks the trivial multiplier
     # when two lie near 1 (at a fold), as for the full monodromy
     flow_all = V_inv @ hb.model.rhs(hb.evaluate(C, [0.0])[:, 0], omega_s)
-    plain = _plain_result(lam, M, pairs, omega, steps, flow_all, ratio_tol, max_core)
+    plain = _plain_result(lam, M, pairs, omega, steps, flow_all, ratio_tol,
+                          MAX_CORE if max_core is None else max_core)
     if plain is not None:
         return plain
     split = None
     for _ in range(max_rounds if floquet_core else 0):
-        if core.sum() > max_core:
+        if core.sum() > core_limit:
             split = None
             break
         split = _split(lam, M, pairs, core, omega, steps, flow_all[core], ratio_tol,
@@ -470,9 +532,9 @@ def reduced_floquet(
         core_trivial = int(np.argmin(np.abs(mu_core - 1.0)))
         mu_other = np.exp(lam[~core] * period)
         converged, coupling, predicted, paired = False, np.inf, np.inf, 0
-        how = "unresolved"
+        how, pair_error = "unresolved", 0.0
     else:
-        how = "floquet_core"
+        how, pair_error = "floquet_core", split.pair_error
         mu_core, core_trivial, mu_other = split.mu_core, split.core_trivial, split.mu_other
         paired = int(split.paired.sum())
         big_k = np.abs(mu_core) > SMALL_MULTIPLIER
@@ -487,4 +549,5 @@ def reduced_floquet(
     trivial = int(np.nonzero(order == core_trivial)[0][0])
     return ReducedFloquetResult(
         multipliers=mu, trivial_index=trivial, core=is_core, converged=bool(converged),
-        coupling_error=coupling, predicted_error=predicted, paired=paired, split=how)
+        coupling_error=coupling, predicted_error=predicted, paired=paired, split=how,
+        pair_error=pair_error)
