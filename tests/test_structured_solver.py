@@ -199,3 +199,19 @@ def test_self_damping_takes_the_chosen_solver_and_stability_method():
     assert isinstance(problem.linear_solver, StructuredSchur) and problem.stability == "hill"
     meta = discretisation_of(problem)
     assert meta["linear_solver"] == "structured" and meta["floquet"].startswith("hill")
+
+
+def test_a_non_finite_structured_system_is_not_factored_and_warns_nothing():
+    """A diverged Newton iterate (an overflowed state) gives non-finite blocks: the
+    factorisation is None (the Newton step fails), without numpy's RuntimeWarnings."""
+    import warnings
+
+    model = ConductorModel(_params(8, 1).with_values({"lift_reference_omega_s": 400.0}))
+    hb = HarmonicBalance(model, 10, 44)
+    z = _orbit_like_state(hb, np.random.default_rng(5))
+    z[hb.model.j * hb.K + 1] = np.nan
+    J = without_parameter(structured_jacobian(hb, z, 395.0))
+    assert not np.all(np.isfinite(J.blocks))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert factor_structured(J) is None

@@ -86,6 +86,8 @@ def factor_structured(J: StructuredJacobian) -> StructuredFactors | None:
     """Factor a square structured system; None when it is numerically singular."""
     if J.shape[0] != J.shape[1]:
         raise ValueError(f"structured system is not square: {J.shape}")
+    if not np.all(np.isfinite(J.blocks)):  # a diverged Newton iterate: no factorisation
+        return None
     sign_blocks, _ = np.linalg.slogdet(J.blocks)
     if np.any(sign_blocks == 0):
         return None
