@@ -132,14 +132,6 @@ def test_aster_reduced_stability_converges_and_equals_the_monodromy():
     assert _band_distance(red, mono) < 1e-6
     assert abs(red.multipliers[red.trivial_index] - mono.multipliers[mono.trivial_index]
                ) < 1e-6
-    # the core as a hint (what the problem passes to the next orbit of a branch): one round
-    # with the same core, the same result
-    from conductor_cli.engine.reduced_floquet import reduced_floquet
-
-    assert red.split == "floquet_core" and red.core_exponents.size == int(red.core.sum())
-    again = reduced_floquet(problem._hb(point.omega_s), z, problem._omega_s(point.omega_s),
-                            core_hint=red.core_exponents)
-    assert again.split == "floquet_core" and np.array_equal(again.multipliers, red.multipliers)
 
 
 @pytest.mark.slow

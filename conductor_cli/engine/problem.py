@@ -249,9 +249,6 @@ class PeriodicOrbitProblem:
         if self.axis is not None:
             self.weights[-1] = self.axis.weight
         self.n = self.hb.n_unknowns + 1
-        # the averaged exponents of the last certified Floquet core (reduced_floquet's
-        # core_hint): along a branch through a fold the next orbit needs about the same core
-        self._core_hint = None
 
     @property
     def axis_name(self) -> str:
@@ -399,10 +396,7 @@ class PeriodicOrbitProblem:
         if self.stability == "reduced":
             core = self.model.n_states >= FLOQUET_CORE_MIN_STATES
             result = reduced_floquet(self._hb(omega_s), z, self._omega_s(omega_s),
-                                     steps=self.settings.floquet_steps, floquet_core=core,
-                                     core_hint=self._core_hint)
-            if result.converged:  # an unresolved result keeps the last certified core
-                self._core_hint = result.core_exponents
+                                     steps=self.settings.floquet_steps, floquet_core=core)
             if result.converged:
                 return result
             if not core or _hill_would_refine_many(result):

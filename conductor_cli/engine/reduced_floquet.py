@@ -108,8 +108,6 @@ class ReducedFloquetResult(FloquetResult):
     pair_error       0, or for a fold pair certified as a block (the trivial multiplier and
                      a nearly double partner: its trace and the stability it decides are
                      certified to the tolerance) the estimate of each of its two multipliers
-    core_exponents   the averaged exponents of a certified Floquet core (for the next
-                     orbit's ``core_hint``), else None
     """
 
     core: np.ndarray | None = None
@@ -119,7 +117,6 @@ class ReducedFloquetResult(FloquetResult):
     paired: int = 0
     split: str = "plain"
     pair_error: float = 0.0
-    core_exponents: np.ndarray | None = None
 
 
 def core_set(lam: np.ndarray, ratio: np.ndarray, estimate: np.ndarray, omega: float,
@@ -445,14 +442,6 @@ def _fold_pair_certificate(mu_core, trivial, vectors, est_rows, est_mixed, estim
     return out, own
 
 
-def _nearest_exponents(lam: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Mask of the exponents nearest to each of ``targets`` (one each)."""
-    mask = np.zeros(lam.size, dtype=bool)
-    if targets.size:
-        mask[np.argmin(np.abs(lam[None, :] - targets[:, None]), axis=1)] = True
-    return mask
-
-
 def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
     """kappa_i = |x_i| |y_i| / |y_i^H x_i| of each eigenvalue of a matrix with right
     eigenvectors ``vectors`` (columns x_i; the left ones y_i^H the rows of its inverse)."""
@@ -505,15 +494,10 @@ def reduced_floquet(
     hb: HarmonicBalance, z: np.ndarray, omega_s: float, steps: int = 256,
     ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int | None = None,
     max_rounds: int = 6, floquet_core: bool = True,
-    core_hint: np.ndarray | None = None,
 ) -> ReducedFloquetResult:
     """Floquet multipliers of the orbit z at omega_s by the method of the module docstring;
     ``floquet_core=False`` stops after the plain split (unresolved when it does not
-    converge: for small systems whose monodromy costs less than the Floquet core's rounds).
-    ``core_hint``: averaged exponents (a previous orbit's ``core_exponents``, the core its
-    Floquet-core split needed); the Floquet core then starts with the exponents nearest to
-    them (up to the core limit): one round, and when it does not certify, the rounds from the
-    small core as without a hint. The result is certified the same way."""
+    converge: for small systems whose monodromy costs less than the Floquet core's rounds)."""
     C, omega = hb.split(z)
     period = 2.0 * np.pi / omega
     lam, V = np.linalg.eig(averaged_jacobian(hb, C, omega_s))
@@ -533,17 +517,6 @@ def reduced_floquet(
     if plain is not None:
         return plain
     split = None
-    if floquet_core and core_hint is not None and len(core_hint):
-        # one round with the hinted core; when it does not certify, the rounds below start
-        # again from the small core (growing from a large core overshoots the limit)
-        hinted = conjugate_closure(lam, core | _nearest_exponents(lam, np.asarray(core_hint)))
-        if hinted.sum() <= core_limit:
-            split = _split(lam, M, pairs, hinted, omega, steps, flow_all[hinted], ratio_tol,
-                           estimate_tol)
-            if not split.add.any():
-                core, max_rounds = hinted, 0
-            else:
-                split = None
     for _ in range(max_rounds if floquet_core else 0):
         if core.sum() > core_limit:
             split = None
@@ -577,5 +550,4 @@ def reduced_floquet(
     return ReducedFloquetResult(
         multipliers=mu, trivial_index=trivial, core=is_core, converged=bool(converged),
         coupling_error=coupling, predicted_error=predicted, paired=paired, split=how,
-        pair_error=pair_error,
-        core_exponents=lam[core].copy() if how == "floquet_core" else None)
+        pair_error=pair_error)
