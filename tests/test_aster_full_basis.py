@@ -166,13 +166,13 @@ def test_aster_fold_branch_stability_with_the_fold_pair_certified_as_a_block():
     """The lock-in branch in 1..40 over 1.012-1.022 m/s, through both folds (78 orbits,
     most with the trivial multiplier and the amplitude's nearly double). At every orbit the
     problem's stability equals the full monodromy's. Where it took the reduced method (at
-    least 60 orbits; measured 71 with the fold pair certified as a block, 28 before), every
-    other band multiplier is within 1e-6 of the monodromy's, the pair's sum and product are
-    within 1e-6 of the monodromy pair's (measured <= 1.5e-8), and the pair's own estimate
-    pair_error is reported (measured: at 69). The two multipliers of the pair are not
-    compared one by one: next to a fold they are ill-conditioned for the monodromy too (256
-    vs 1024 steps: up to 2.1e-5, bench/fold_pair_conditioning.py)."""
-    from conductor_cli.engine.reduced_floquet import ReducedFloquetResult
+    least 60 orbits; measured 69 with the fold pair certified as a block, 28 before), every
+    other band multiplier is within 1e-6 of the monodromy's and the pair's sum and product
+    within 1e-6 of the monodromy pair's (measured <= 1.5e-8); a certified fold pair (at
+    least 50 orbits, measured 67) carries pair_error <= PAIR_TOL. The two multipliers of the
+    pair are not compared one by one: next to a fold they are ill-conditioned for the
+    monodromy too (256 vs 1024 steps: up to 2.1e-5, bench/fold_pair_conditioning.py)."""
+    from conductor_cli.engine.reduced_floquet import PAIR_TOL, ReducedFloquetResult
 
     case = study_for(40, (1.012, 1.022)).case()
     branch = next(b for b in compute_families(case) if b.family == "lock-in")
@@ -185,9 +185,10 @@ def test_aster_fold_branch_stability_with_the_fold_pair_certified_as_a_block():
         assert p.floquet.stable == mono.stable
         if not isinstance(p.floquet, ReducedFloquetResult):
             continue
-        assert p.floquet.converged
         reduced += 1
-        blocks += p.floquet.pair_error > 0
+        if p.floquet.pair_error > 0:
+            blocks += 1
+            assert p.floquet.pair_error <= PAIR_TOL
         pair, ref = _pair_near_one(p.floquet.multipliers), _pair_near_one(mono.multipliers)
         assert abs(pair.sum() - ref.sum()) < 1e-6 and abs(pair.prod() - ref.prod()) < 1e-6
         mu = mono.multipliers

@@ -344,12 +344,11 @@ def test_a_core_of_every_exponent_is_the_monodromy():
         assert abs(red.floquet_max - ref.floquet_max) < 1e-9
 
 
-def test_block_condition_bounds_the_trace_of_a_nearly_double_pair():
+def test_pair_mean_bound_holds_for_a_nearly_double_pair():
     """Two nearly double eigenvalues with nearly parallel eigenvectors: each alone has a
-    large condition number, the pair's spectral projector a modest norm, and a perturbation
-    E of size e moves the pair's mean by |tr(P E)| / 2 <= ||P|| e (to first order), while
-    each eigenvalue moves by far more than e."""
-    from conductor_cli.engine.reduced_floquet import block_condition, eigenvalue_condition
+    large condition number; a perturbation with |E_ik| <= b_i moves the pair's mean by at
+    most pair_mean_bound (to first order), while each of the two moves by far more."""
+    from conductor_cli.engine.reduced_floquet import eigenvalue_condition, pair_mean_bound
 
     rng = np.random.default_rng(7)
     vectors = np.eye(4)
@@ -357,45 +356,60 @@ def test_block_condition_bounds_the_trace_of_a_nearly_double_pair():
     lam = np.array([0.0, 1e-5, 0.7, -0.4])
     A = vectors @ np.diag(lam) @ np.linalg.inv(vectors)
     kappa = eigenvalue_condition(vectors)
-    P = block_condition(vectors, [0, 1])
-    assert kappa[0] > 1e3 and kappa[1] > 1e3 and P < 20.0
-    assert abs(block_condition(vectors, [2]) - kappa[2]) < 1e-12 * kappa[2]
-    e = 1e-10
-    moved_pair = moved_one = 0.0
-    for _ in range(20):
-        E = rng.standard_normal((4, 4))
-        E *= e / np.linalg.norm(E, 2)
+    rows = 1e-11 * np.array([1.0, 3.0, 0.5, 2.0])
+    bound = pair_mean_bound(vectors, [0, 1], rows)
+    assert kappa[0] > 1e3 and kappa[1] > 1e3
+    assert bound < 1e3 * float(np.max(rows))
+    moved_mean = moved_one = 0.0
+    for _ in range(50):
+        E = rows[:, None] * rng.uniform(-1.0, 1.0, size=(4, 4))
         mu = np.linalg.eigvals(A + E)
         near = mu[np.argsort(np.abs(mu))[:2]]
-        moved_pair = max(moved_pair, abs(near.sum() - lam[:2].sum()) / 2)
+        moved_mean = max(moved_mean, abs(near.sum() - lam[:2].sum()) / 2)
         moved_one = max(moved_one, float(np.max(np.abs(np.sort_complex(near)
                                                        - np.sort_complex(lam[:2])))))
-    assert moved_pair <= 1.01 * P * e
-    assert moved_one > 10 * e
+    assert moved_mean <= bound
+    assert moved_one > 10 * bound
 
 
 def test_fold_pair_certificate_only_when_the_block_and_the_stability_are_certain():
     """The trivial multiplier and its nearest core partner within FOLD_PAIR_NEAR get the block
-    estimate and pair_error their own larger estimate; not when the partner's own estimate
-    reaches the unit circle (the stability undecided), when an own estimate reaches half the
-    gap (the two could meet), when the block estimate is above the tolerance, or when no
-    partner is near."""
-    from conductor_cli.engine.reduced_floquet import FOLD_PAIR_NEAR, _fold_pair_certificate
+    estimate and pair_error their own larger estimate; refused (estimates unchanged,
+    pair_error 0) when the partner's own estimate reaches the unit circle, when an own
+    estimate reaches half the gap or PAIR_TOL, when the block estimate is above the
+    tolerance, when the pair is complex, when the trivial multiplier is farther than
+    PAIR_TOL from 1, when the partner from the trace (trivial at exactly 1) lies on the other
+    side of the unit circle, or when no partner is near."""
+    from conductor_cli.engine.reduced_floquet import (
+        FOLD_PAIR_NEAR,
+        PAIR_TOL,
+        _fold_pair_certificate,
+        pair_mean_bound,
+    )
 
-    vectors = np.eye(3)
+    mix = np.eye(3)
+    mix[:, 1] += 0.2 * np.array([1.0, 0.0, 0.5])  # a projector that is not orthogonal
     rows = np.array([2e-9, 3e-9, 1e-9])
     own = np.array([4e-8, 5e-6, 1e-9])
     mu = np.array([1.0, 1.0 + 3e-4, 0.5])
-    out, err = _fold_pair_certificate(mu, 0, vectors, rows, own, 1e-7)
-    assert err == 5e-6 and np.allclose(out, [3e-9, 3e-9, 1e-9], rtol=1e-12)
-    undecided = np.array([1.0, (1.0 + 1e-6) * np.exp(3e-4j), 0.5])  # |mu| - 1 below 5e-6
-    out, err = _fold_pair_certificate(undecided, 0, vectors, rows, own, 1e-7)
-    assert err == 0.0 and np.array_equal(out, own)
-    out, err = _fold_pair_certificate(mu, 0, vectors, rows * 100, own, 1e-7)
-    assert err == 0.0 and np.array_equal(out, own)
-    colliding = np.array([1.0, 1.0 + 8e-6, 0.5])  # own 5e-6 above half the gap
-    out, err = _fold_pair_certificate(colliding, 0, vectors, rows, own, 1e-7)
-    assert err == 0.0 and np.array_equal(out, own)
-    far = np.array([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5])
-    out, err = _fold_pair_certificate(far, 0, vectors, rows, own, 1e-7)
-    assert err == 0.0 and np.array_equal(out, own)
+    block = pair_mean_bound(mix, [0, 1], rows)
+    assert block > 0.5 * (rows[0] + rows[1])  # the third row counts through P
+    out, err = _fold_pair_certificate(mu, 0, mix, rows, own, 1e-7)
+    assert err == 5e-6 and np.allclose(out, [block, block, 1e-9], rtol=1e-12)
+
+    def refused(mu_core, rows_=rows, own_=own):
+        out, err = _fold_pair_certificate(np.asarray(mu_core), 0, mix, rows_, own_, 1e-7)
+        return err == 0.0 and np.array_equal(out, own_)
+
+    assert refused([1.0, (1.0 + 1e-6) * np.exp(3e-4j), 0.5])  # |mu| - 1 below 5e-6
+    assert refused([1.0, 1.0 + 8e-6, 0.5])  # own 5e-6 above half the gap
+    assert refused(mu, own_=np.array([4e-8, 2 * PAIR_TOL, 1e-9]))
+    assert refused(mu, rows_=rows * 100)  # block estimate above 1e-7
+    assert refused([1.0 + 1e-4j, 1.0 + 3e-4 - 1e-4j, 0.5])  # a complex pair
+    assert refused([1.0 - 2 * PAIR_TOL, 1.0 + 3e-4, 0.5])  # the trivial one off 1
+    # the partner says unstable (1 + 6e-6), the trace with the trivial at 1 says stable
+    # (1 - 3e-6); everything else would pass
+    small = np.array([1e-7, 1e-7, 1e-9])
+    assert not refused([1.0 - 1e-6, 1.0 + 6e-6, 0.5], own_=small)
+    assert refused([1.0 - 9e-6, 1.0 + 6e-6, 0.5], own_=small)
+    assert refused([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5])

@@ -247,7 +247,7 @@ def discretisation_of(problem: PeriodicOrbitProblem) -> dict[str, Any]:
             "monodromy": magnus,
             "hill": f"hill (structured shift-invert Arnoldi), fallback {magnus}",
             "reduced": ("reduced (second-order perturbation + reduced monodromy), fallback "
-                        f"hill, then {magnus}"),
+                        f"hill or {magnus}"),
         }[problem.stability],
         "linear_solver": problem.linear_solver.name,
     }

@@ -49,13 +49,14 @@ beam mode through the stretching) and the second-order terms from outside the pa
 diagonal; its estimate is then that of the outside terms. A core exponent closer to another
 than its own shift (next to a fold or a torus point, where a multiplier is nearly double)
 counts the ratio shift / gap too. The trivial multiplier and a
-core multiplier within FOLD_PAIR_NEAR of it (next to a fold) are certified as a block
-(:func:`_fold_pair_certificate`: their estimate times the norm of the spectral projector
-onto the pair, and a stability they decide for certain), each of the two then known to
-``pair_error``. An exponent still with ``ratio >= ratio_tol``, or with
+core multiplier nearest it, if within FOLD_PAIR_NEAR (next to a fold), are certified as a block
+(:func:`_fold_pair_certificate`: the move of the pair's mean bounded through its spectral
+projector, and a stability they decide for certain), each of the two then known to
+``pair_error`` (at most PAIR_TOL). An exponent still with ``ratio >= ratio_tol``, or with
 ``estimate >= estimate_tol`` and |mu| > 0.5, joins the core (a core exponent so: its
 strongest partner), and the split is made again (at most ``max_rounds``). ``converged`` is
-False (the caller then uses another method) when the core exceeds ``max_core`` or the rounds
+False (the caller then uses another method) when the core exceeds its limit (``max_core``,
+by default MAX_CORE and at most half the exponents) or the rounds
 end with such exponents left; multipliers with |mu| <= 0.5 need only the ratio (their error
 cannot bring them to the unit circle).
 
@@ -96,7 +97,8 @@ class ReducedFloquetResult(FloquetResult):
     """:class:`FloquetResult` plus what the reduction did.
 
     core             mask over ``multipliers``: from the core's monodromy (else perturbed)
-    converged        every multiplier accounted for to the tolerances (module docstring)
+    converged        every multiplier accounted for to the tolerances (module docstring); the
+                     two of a certified fold pair each to ``pair_error`` (<= PAIR_TOL)
     coupling_error   largest estimate of the terms left out of the core multipliers with
                      |mu| > 0.5 (their coupling with the perturbed ones, in |mu| / |mu|)
     predicted_error  largest estimate of the neglected terms of the perturbed multipliers
@@ -382,8 +384,8 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
     # own Floquet basis and the mixing together): large where two core multipliers are
     # nearly double (a fold), where the second order alone is not enough
     est_mixed = est_k[origin] * eigenvalue_condition(vectors)
-    est_mixed, pair_error = _fold_pair_certificate(mu_core, trivial, vectors, est_k[origin],
-                                                   est_mixed, estimate_tol)
+    est_mixed, pair_error = _fold_pair_certificate(mu_core, trivial, mix, est_k, est_mixed,
+                                                   estimate_tol)
     # a core multiplier left uncertified: the others that shift it most join the core (half
     # the core's size more per round)
     bad = (ratio_k[origin] >= ratio_tol) | ((est_mixed >= estimate_tol)
@@ -400,42 +402,69 @@ MAX_CORE = 64
 #: a core multiplier within this of the trivial one forms a fold pair with it (nearly double:
 #: next to a fold; docs/continuation.md section 9b)
 FOLD_PAIR_NEAR = 1e-2
+#: the largest own estimate of a fold pair's multipliers that is certified (below the
+#: monodromy's own accuracy for that pair next to a fold: 256 vs 1024 Magnus steps differ by
+#: up to 2.1e-5 there, bench/fold_pair_conditioning.py)
+PAIR_TOL = 1e-5
 
 
-def block_condition(vectors: np.ndarray, cluster) -> float:
-    """||P||_2 of the spectral projector P = X_C Y_C^H onto the eigenvalues ``cluster`` of a
-    matrix with right eigenvectors ``vectors`` (Y^H their inverse): an error E of the matrix
-    moves the cluster's mean eigenvalue by |tr(P E)| / |C| <= ||P|| ||E|| (first order),
-    however close its eigenvalues are to each other (for one eigenvalue: its condition
-    number)."""
-    cluster = list(cluster)
-    left = np.linalg.inv(vectors)
-    return float(np.linalg.norm(vectors[:, cluster] @ left[cluster, :], 2))
+def pair_mean_bound(mix: np.ndarray, pair, row_bounds: np.ndarray) -> float:
+    """Bound on the move of the mean of the eigenvalues ``pair`` of a matrix with right
+    eigenvectors ``mix`` under a perturbation E with |E_ik| <= row_bounds_i: to first order
+    |tr(P E)| / 2 <= sum_i row_bounds_i ||P[:, i]||_1 / 2 with P = X_pair Y_pair^H the pair's
+    spectral projector, however close the two eigenvalues are to each other (their own
+    moves grow like 1 / gap, or like the square root of E when they meet)."""
+    pair = list(pair)
+    projector = mix[:, pair] @ np.linalg.inv(mix)[pair, :]
+    weight = np.sum(np.abs(projector), axis=0)
+    used = weight > 0.0
+    return 0.5 * float(np.sum(row_bounds[used] * weight[used]))
 
 
-def _fold_pair_certificate(mu_core, trivial, vectors, est_rows, est_mixed, estimate_tol):
+def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_tol):
     """(estimates, pair_error): the fold pair (the trivial multiplier and the core multiplier
-    nearest it, within FOLD_PAIR_NEAR) certified as a block when its block estimate
-    max(est_rows) ||P|| is below ``estimate_tol`` and the stability it decides is certain:
-    ||mu| - 1| of the partner above the partner's own estimate est_mixed (the estimate times
-    its eigenvalue condition number, which grows like 1 / gap there), and the larger own
-    estimate below half the gap between the two (first-order bounds); the pair's estimates
-    are then the block estimate and pair_error the larger of the two own estimates (what each
-    multiplier of the pair is known to). Otherwise unchanged, pair_error 0."""
+    nearest it, if within FOLD_PAIR_NEAR) certified as a block, or the estimates unchanged
+    and pair_error 0.
+
+    The block estimate bounds the move of the pair's mean by the neglected part E of the
+    core's effective matrix diag(beta) + E_eff (whose eigenvectors are ``mix``),
+    :func:`pair_mean_bound` with the estimate of each row of E (``est_rows``, in the core's
+    Floquet basis). Certified when
+    the block estimate is below ``estimate_tol`` and the stability the pair decides is
+    certain:
+
+    * each multiplier's own estimate ``est_mixed`` (the estimate times its eigenvalue
+      condition number, which grows like 1 / gap) at most PAIR_TOL and below half the gap
+      (first-order bounds: the two cannot meet);
+    * the two real to within their own estimates (a pair through 1 of a real monodromy is
+      real until it meets) and the trivial one within PAIR_TOL of 1;
+    * the partner and the partner the trace gives with the trivial multiplier at exactly 1,
+      mu_t + mu_p - 1, on the same side of the unit circle, each farther from it than the
+      own estimate plus the block estimate.
+
+    The pair's estimates are then the block estimate and pair_error the larger of the two own
+    estimates (what each multiplier of the pair is known to)."""
     others = [k for k in range(mu_core.size) if k != trivial]
     if not others:
         return est_mixed, 0.0
     partner = min(others, key=lambda k: abs(mu_core[k] - mu_core[trivial]))
-    if not abs(mu_core[partner] - mu_core[trivial]) < FOLD_PAIR_NEAR:
+    mu_t, mu_p = mu_core[trivial], mu_core[partner]
+    gap = abs(mu_p - mu_t)
+    if not gap < FOLD_PAIR_NEAR:
         return est_mixed, 0.0
     pair = [trivial, partner]
-    gap = abs(mu_core[partner] - mu_core[trivial])
-    block = float(np.max(est_rows[pair])) * block_condition(vectors, pair)
+    block = pair_mean_bound(mix, pair, est_rows)
     own = float(np.max(est_mixed[pair]))
-    # the first-order bounds hold while the two cannot meet (own estimate below half the
-    # gap); the partner then stays on its side of the unit circle
-    certain = own < 0.5 * gap and abs(abs(mu_core[partner]) - 1.0) > est_mixed[partner]
-    if not (block < estimate_tol and certain and np.isfinite(own)):
+    margin = own + block
+    side = abs(mu_p) - 1.0
+    side_trace = abs(mu_t + mu_p - 1.0) - 1.0
+    certain = (np.isfinite(block) and block < estimate_tol and np.isfinite(own)
+               and own <= PAIR_TOL
+               and own < 0.5 * gap
+               and abs(mu_t.imag) <= own and abs(mu_p.imag) <= own
+               and abs(mu_t - 1.0) <= PAIR_TOL
+               and side * side_trace > 0.0 and min(abs(side), abs(side_trace)) > margin)
+    if not certain:
         return est_mixed, 0.0
     out = est_mixed.copy()
     out[pair] = block

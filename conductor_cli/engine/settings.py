@@ -77,7 +77,9 @@ class SolverSettings:
                      does not certify refined by shift-invert Arnoldi on the structured Hill
                      matrix, hill_floquet.py) or 'auto' (monodromy below
                      problem.REDUCED_MIN_MODES beam modes, else reduced). 'reduced' falls
-                     back to 'hill' and 'hill' to the monodromy at a point where the method
+                     back to 'hill' (or straight to the monodromy below
+                     problem.FLOQUET_CORE_MIN_STATES states, or when Hill would refine many
+                     exponents) and 'hill' to the monodromy at a point where the method
                      does not account for every multiplier to its tolerance
     """
 
