@@ -57,10 +57,13 @@ def study_for(basis):
 
 def embed(C_small: np.ndarray, small, model) -> np.ndarray:
     """Fourier coefficients of ``small``'s orbit in ``model``'s states, matched by mode
-    number (modes absent from ``small`` start at zero)."""
+    number (modes absent from ``small`` start at zero; modes absent from ``model`` are
+    dropped)."""
     C = np.zeros((model.n_states, C_small.shape[1]))
     index = {int(m): k for k, m in enumerate(model.mode_numbers)}
     for k, m in enumerate(small.mode_numbers):
+        if int(m) not in index:
+            continue
         C[index[int(m)]] = C_small[k]
         C[model.d + index[int(m)]] = C_small[small.d + k]
     for big, one in ((model.iv, small.iv), (model.iq, small.iq), (model.ivd, small.ivd),

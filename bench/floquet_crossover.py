@@ -32,25 +32,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import numpy as np  # noqa: E402
-from aster_convergence_point import study_for, window_orbit  # noqa: E402
+from aster_convergence_point import embed, study_for, window_orbit  # noqa: E402
 
 BASES = ([tuple(range(27 - h, 27 + h + 1)) for h in (1, 2, 3, 4, 5, 6, 7, 9)]
          + [tuple(range(1, n + 1)) for n in (27, 32, 40)])
-
-
-def embed(C_small: np.ndarray, small, model) -> np.ndarray:
-    """bench/aster_convergence_point.embed for bases that need not contain each other: the
-    modes both have are carried, the others start at zero."""
-    C = np.zeros((model.n_states, C_small.shape[1]))
-    index = {int(m): k for k, m in enumerate(model.mode_numbers)}
-    for k, m in enumerate(small.mode_numbers):
-        if int(m) in index:
-            C[index[int(m)]] = C_small[k]
-            C[model.d + index[int(m)]] = C_small[small.d + k]
-    for big, one in ((model.iv, small.iv), (model.iq, small.iq), (model.ivd, small.ivd),
-                     (model.iqd, small.iqd)):
-        C[big] = C_small[one]
-    return C
 
 
 def median_cpu(fn, repeat: int):
