@@ -62,3 +62,35 @@ def test_trivial_multiplier_is_the_one_nearest_one():
     assert abs(fl.multipliers[fl.trivial_index] - 1.0) < 1e-8
     assert abs(fl.floquet_max - 2.0) < 1e-8 and not fl.stable
     assert fl.crossing_counts() == (1, 0, 0)
+
+
+def test_the_test_functions_keep_their_sign_with_hundreds_of_multipliers():
+    """400 multipliers near the unit circle (a real span at N = 200): the torus test's
+    80,000 factors overflow or underflow a plain product (inf, nan, or 0, each read as a
+    sign change). The test functions stay finite and nonzero, equal the plain product's
+    sign computed in logarithms, and still change sign when one complex pair crosses the
+    circle; with few multipliers they are the plain product itself."""
+    import warnings
+
+    rng = np.random.default_rng(11)
+    angles = rng.uniform(0.05, 3.0, 199)
+    radii = rng.uniform(0.990, 0.999, 199)
+
+    def spectrum(r_pair):
+        pairs = np.concatenate([[r_pair * np.exp(0.7j)], radii * np.exp(1j * angles)])
+        return _fl(*np.concatenate([pairs, np.conj(pairs)]), 0.5)
+
+    inside, outside = spectrum(0.995), spectrum(1.005)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        values = [_torus_test(inside), _torus_test(outside), _pd_test(inside)]
+    assert all(np.isfinite(v) and v != 0.0 for v in values)
+    assert np.sign(values[0]) != np.sign(values[1])
+    mu = inside.nontrivial
+    i, k = np.triu_indices(mu.size, 1)
+    f = mu[i] * mu[k] - 1.0
+    assert np.sign(values[0]) == np.sign(np.cos(np.sum(np.angle(f))))
+    few = _fl(0.99 * np.exp(0.7j), 0.99 * np.exp(-0.7j), 1.3, 0.1)
+    mu = few.nontrivial
+    i, k = np.triu_indices(mu.size, 1)
+    assert _torus_test(few) == float(np.real(np.prod(mu[i] * mu[k] - 1.0)))

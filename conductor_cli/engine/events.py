@@ -50,9 +50,27 @@ BIFURCATION_KINDS = (EventKind.FOLD, EventKind.TORUS, EventKind.PERIOD_DOUBLING,
 
 
 # -- test functions --------------------------------------------------------------------------
+def signed_product(factors: np.ndarray) -> float:
+    """The real part of prod(factors) (a product that is real: factors in conjugate pairs
+    or real), or, when it overflows or underflows (hundreds of multipliers: the torus test
+    of N = 200 beam modes has 80,000 factors), the value with the same sign and zeros
+    sign(prod) |prod|^(1 / n), the sign from the sum of the factors' angles; 0.0 only for an
+    exact zero factor."""
+    factors = np.asarray(factors)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        value = np.prod(factors)
+    if np.isfinite(value) and value != 0:
+        return float(np.real(value))
+    if factors.size == 0 or np.any(factors == 0):
+        return 0.0 if factors.size else 1.0
+    sign = np.sign(np.cos(np.sum(np.angle(factors))))
+    return float(sign * np.exp(np.mean(np.log(np.abs(factors)))))
+
+
 def period_doubling_test(fl: FloquetResult) -> float:
-    """prod (mu + 1) over non-trivial multipliers: real, changes sign when mu crosses -1."""
-    return float(np.real(np.prod(fl.nontrivial + 1.0)))
+    """prod (mu + 1) over non-trivial multipliers: real, changes sign when mu crosses -1
+    (:func:`signed_product`)."""
+    return signed_product(fl.nontrivial + 1.0)
 
 
 def torus_test(fl: FloquetResult) -> float:
@@ -60,11 +78,13 @@ def torus_test(fl: FloquetResult) -> float:
 
     Real; it changes sign when a complex pair crosses the unit circle (|mu|^2 = 1) whatever
     the other multipliers do, and also at neutral saddles (real mu_i mu_k = 1), which
-    :func:`is_torus` rejects at the located point.
+    :func:`is_torus` rejects at the located point. By :func:`signed_product`: with hundreds
+    of multipliers the plain product overflows (inf, or nan from inf * 0), which read as a
+    sign change at every step and started a location each time.
     """
     mu = fl.nontrivial
     i, k = np.triu_indices(mu.size, 1)
-    return float(np.real(np.prod(mu[i] * mu[k] - 1.0)))
+    return signed_product(mu[i] * mu[k] - 1.0)
 
 
 def is_torus(fl: FloquetResult, tol: float = 1e-3) -> bool:
