@@ -31,6 +31,7 @@ import numpy as np
 from scipy.linalg import lu_factor, lu_solve
 
 from conductor_cli.engine.codim2.plane import ParameterPlane
+from conductor_cli.engine.events import signed_product
 from conductor_cli.engine.floquet import FloquetResult
 from conductor_cli.engine.problem import PeriodicOrbitProblem
 
@@ -65,10 +66,11 @@ def is_torus_pair(fl: FloquetResult, tol: float = 1e-3) -> bool:
 
 
 def fold_torus_test(fl: FloquetResult) -> float:
-    """prod_{i<k} (mu_i mu_k - 1) over :func:`without_fold_pair` (real)."""
+    """prod_{i<k} (mu_i mu_k - 1) over :func:`without_fold_pair` (real; finite with hundreds
+    of multipliers by :func:`conductor_cli.engine.events.signed_product`)."""
     mu = without_fold_pair(fl)
     i, k = np.triu_indices(mu.size, 1)
-    return float(np.real(np.prod(mu[i] * mu[k] - 1.0)))
+    return signed_product(mu[i] * mu[k] - 1.0)
 
 
 @dataclass
