@@ -48,16 +48,16 @@ resonance when ``2 Im lambda_c`` is near a multiple of omega: the Mathieu-type c
 beam mode through the stretching) and the second-order terms from outside the pair on its
 diagonal; its estimate is then that of the outside terms. A core exponent closer to another
 than its own shift (next to a fold or a torus point, where a multiplier is nearly double)
-counts the ratio shift / gap too. The trivial multiplier and a
-core multiplier nearest it, if within FOLD_PAIR_NEAR (next to a fold), are certified as a block
+counts the ratio shift / gap too. The trivial multiplier and the core multiplier nearest
+it, if within FOLD_PAIR_NEAR (next to a fold), are certified as a block
 (:func:`_fold_pair_certificate`: the move of the pair's mean bounded through its spectral
 projector, and a stability they decide for certain), each of the two then known to
 ``pair_error`` (at most PAIR_TOL). An exponent still with ``ratio >= ratio_tol``, or with
 ``estimate >= estimate_tol`` and |mu| > 0.5, joins the core (a core exponent so: its
 strongest partner), and the split is made again (at most ``max_rounds``). ``converged`` is
 False (the caller then uses another method) when the core exceeds its limit (``max_core``,
-by default MAX_CORE and at most half the exponents) or the rounds
-end with such exponents left; multipliers with |mu| <= 0.5 need only the ratio (their error
+by default MAX_CORE and at most half the exponents) or the rounds end with such exponents
+left; multipliers with |mu| <= 0.5 need only the ratio (their error
 cannot bring them to the unit circle).
 
 Cost per orbit: the dense eigenproblem of the 2d-square A_c (O(d^3), a small constant), the
@@ -305,7 +305,7 @@ class _Split:
     estimate_other: np.ndarray
     paired: np.ndarray  # mask over the others: resolved as a conjugate pair
     add: np.ndarray  # mask over all exponents: uncertified others, to join the core
-    pair_error: float = 0.0  # bound on each multiplier of a fold pair certified as a block
+    pair_error: float = 0.0  # estimate of each multiplier of a fold pair certified as a block
 
 
 def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -429,9 +429,8 @@ def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_
     The block estimate bounds the move of the pair's mean by the neglected part E of the
     core's effective matrix diag(beta) + E_eff (whose eigenvectors are ``mix``),
     :func:`pair_mean_bound` with the estimate of each row of E (``est_rows``, in the core's
-    Floquet basis). Certified when
-    the block estimate is below ``estimate_tol`` and the stability the pair decides is
-    certain:
+    Floquet basis). Certified when the block estimate is below ``estimate_tol`` and the
+    stability the pair decides is certain:
 
     * each multiplier's own estimate ``est_mixed`` (the estimate times its eigenvalue
       condition number, which grows like 1 / gap) at most PAIR_TOL and below half the gap
@@ -510,13 +509,19 @@ def _plain_result(lam, M, pairs: PairTerms, omega, steps, flow_all, ratio_tol, m
     mu_other = np.exp((lam[W] + corr[W]) * period)
     big = np.abs(mu_other) > SMALL_MULTIPLIER
     predicted = float(np.max(estimate[W][big])) if big.any() else 0.0
+    return _assembled(mu_core, core_trivial, mu_other, converged=True,
+                      coupling_error=coupling, predicted_error=predicted)
+
+
+def _assembled(mu_core, core_trivial: int, mu_other, **fields) -> ReducedFloquetResult:
+    """The result from the core's and the others' multipliers: sorted by decreasing modulus,
+    the core mask and the trivial index carried along, the other ``fields`` as given."""
     mu = np.concatenate([mu_core, mu_other])
-    is_core = np.arange(mu.size) < mu_core.size
+    is_core = np.arange(mu.size) < len(mu_core)
     order = np.argsort(-np.abs(mu), kind="stable")
     trivial = int(np.nonzero(order == core_trivial)[0][0])
-    return ReducedFloquetResult(
-        multipliers=mu[order], trivial_index=trivial, core=is_core[order], converged=True,
-        coupling_error=coupling, predicted_error=predicted)
+    return ReducedFloquetResult(multipliers=mu[order], trivial_index=trivial,
+                                core=is_core[order], **fields)
 
 
 def reduced_floquet(
@@ -571,12 +576,6 @@ def reduced_floquet(
         converged = True
         coupling = float(np.max(split.estimate_core[big_k])) if big_k.any() else 0.0
         predicted = float(np.max(split.estimate_other[big_w])) if big_w.any() else 0.0
-    mu = np.concatenate([mu_core, mu_other])
-    is_core = np.arange(mu.size) < mu_core.size
-    order = np.argsort(-np.abs(mu), kind="stable")
-    mu, is_core = mu[order], is_core[order]
-    trivial = int(np.nonzero(order == core_trivial)[0][0])
-    return ReducedFloquetResult(
-        multipliers=mu, trivial_index=trivial, core=is_core, converged=bool(converged),
-        coupling_error=coupling, predicted_error=predicted, paired=paired, split=how,
-        pair_error=pair_error)
+    return _assembled(mu_core, core_trivial, mu_other, converged=bool(converged),
+                      coupling_error=coupling, predicted_error=predicted, paired=paired,
+                      split=how, pair_error=pair_error)
