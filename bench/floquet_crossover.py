@@ -78,7 +78,7 @@ def main() -> None:
         if not ok:
             print(f"{basis[0]}..{basis[-1]}: not converged", flush=True)
             continue
-        hb, w, steps = problem._hb(ws), problem._omega_s(ws), case.settings.floquet_steps
+        hb, w, steps = problem._hb(ws), problem._omega_s(ws), case.settings.core_steps
         args = (hb, z, w)
         t_core, core = median_cpu(
             functools.partial(reduced_floquet, *args, steps=steps), a.repeat)

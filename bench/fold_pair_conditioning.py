@@ -1,7 +1,7 @@
 """How well the full monodromy itself resolves the two multipliers near 1 along a branch
 through two folds (issue 13): the Aster 570 lock-in branch in the full basis 1..N over
-1.012-1.022 m/s, the monodromy of every traced orbit at 256 steps (the default
-``floquet_steps``) and at 1024 steps.
+1.012-1.022 m/s, the fourth-order monodromy of every traced orbit at 256 steps (the default
+``floquet_steps`` of conductor before the sixth-order monodromy) and at 1024 steps.
 
     nice .venv/bin/python bench/fold_pair_conditioning.py [--modes 40]
 
@@ -57,7 +57,8 @@ def main() -> None:
     trace_cpu = time.process_time() - t0
     branch = next(b for b in families if b.family == "lock-in")
     model = ConductorModel(case.params)
-    problems = {s: PeriodicOrbitProblem(model, replace(case.settings, floquet_steps=s))
+    problems = {s: PeriodicOrbitProblem(model, replace(case.settings, floquet_steps=s,
+                                                        magnus_order=4))  # as recorded
                 for s in (256, 1024)}
     rows = []
     for p in branch.points:

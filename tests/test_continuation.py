@@ -15,7 +15,12 @@ import pytest
 
 from conductor_cli.engine.case import Case
 from conductor_cli.engine.families import compute_families
-from conductor_cli.engine.floquet import batched_expm, floquet_from_monodromy, magnus_monodromy
+from conductor_cli.engine.floquet import (
+    MAGNUS_ORDERS,
+    batched_expm,
+    floquet_from_monodromy,
+    magnus_monodromy,
+)
 from conductor_cli.engine.problem import PeriodicOrbitProblem
 from conductor_cli.engine.settings import SolverSettings
 from conductor_cli.engine.shooting import monodromy_by_variational_equations, shoot_periodic_orbit
@@ -196,7 +201,10 @@ def test_harmonic_convergence_is_spectral_and_default_is_converged(default_famil
     assert checked > 60
 
 
-def test_magnus_monodromy_is_fourth_order(default_families):
+@pytest.mark.parametrize("order", MAGNUS_ORDERS)
+def test_magnus_monodromy_has_its_order(default_families, order):
+    """The fitted convergence order of each Magnus integrator on a lock-in orbit of the
+    default problem, against the same integrator at 2048 steps."""
     params, fams, _ = default_families
     model = ConductorModel(params)
     p = _sample_points(fams["lock-in"], 3)[1]
@@ -209,11 +217,39 @@ def test_magnus_monodromy_is_fourth_order(default_families):
 
     scaling = np.ones(model.n_states)
     scaling[: model.d] = p.omega
-    ref = magnus_monodromy(jac, p.period, 2048, scaling)
-    steps = np.array([16, 32, 64, 128])
-    errs = [np.max(np.abs(magnus_monodromy(jac, p.period, int(m), scaling) - ref)) for m in steps]
-    order = -np.polyfit(np.log(steps), np.log(errs), 1)[0]
-    assert 3.7 < order < 4.5, f"Magnus order {order:.2f}"
+    ref = magnus_monodromy(jac, p.period, 2048, scaling, order=order)
+    steps = np.array([16, 32, 64, 128]) if order == 4 else np.array([8, 12, 16, 24])
+    errs = [np.max(np.abs(magnus_monodromy(jac, p.period, int(m), scaling, order=order) - ref))
+            for m in steps]
+    fitted = -np.polyfit(np.log(steps), np.log(errs), 1)[0]
+    assert order - 0.3 < fitted < order + 0.5, f"Magnus order {fitted:.2f}, expected {order}"
+
+
+def test_sixth_order_magnus_on_a_closed_form():
+    """Phi' = A(t) Phi with A(t) = [[0, 1], [-(1 + eps cos t), 0]] has no closed form, but
+    A(t) = R(t) B R(t)^T with a rotation R(t) = expm(W t) does: Phi(t) = R(t) expm((B - W) t)
+    (substitute Phi = R Y: Y' = (B - W) Y). Both orders converge to it at their rates, and
+    order 6 with 64 steps is more accurate than order 4 with 256."""
+    from scipy.linalg import expm
+
+    W = np.array([[0.0, -1.3, 0.2], [1.3, 0.0, -0.7], [-0.2, 0.7, 0.0]])
+    B = np.array([[-0.4, 2.0, 0.1], [-3.0, 0.3, 1.0], [0.5, -1.0, -0.2]])
+
+    def jac(times):
+        R = np.stack([expm(W * t) for t in times])
+        return R @ B @ np.swapaxes(R, -1, -2)
+
+    T = 2.0
+    exact = expm(W * T) @ expm((B - W) * T)
+
+    def err(steps, order):
+        return np.max(np.abs(magnus_monodromy(jac, T, steps, order=order) - exact))
+
+    for order in MAGNUS_ORDERS:
+        steps = np.array([16, 32, 64])
+        fitted = -np.polyfit(np.log(steps), np.log([err(m, order) for m in steps]), 1)[0]
+        assert order - 0.3 < fitted < order + 0.5, (order, fitted)
+    assert err(64, 6) < err(256, 4)
 
 
 def test_batched_expm_matches_scipy():

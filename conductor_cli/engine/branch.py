@@ -238,7 +238,8 @@ def points_to_frame(points, branch_id: int, family: str, time_scale: float) -> p
 # -- assembly --------------------------------------------------------------------------------
 def discretisation_of(problem: PeriodicOrbitProblem) -> dict[str, Any]:
     """How the branch was computed: discretisation, Floquet method and linear solver."""
-    magnus = f"magnus4, {problem.settings.floquet_steps} steps/period"
+    st = problem.settings
+    magnus = f"magnus{st.magnus_order}, {st.floquet_steps} steps/period"
     return {
         "method": "harmonic_balance_aft",
         "harmonics": problem.hb.harmonics,
@@ -246,7 +247,8 @@ def discretisation_of(problem: PeriodicOrbitProblem) -> dict[str, Any]:
         "floquet": {
             "monodromy": magnus,
             "hill": f"hill (structured shift-invert Arnoldi), fallback {magnus}",
-            "reduced": ("reduced (second-order perturbation + reduced monodromy), fallback "
+            "reduced": ("reduced (second-order perturbation + reduced monodromy, magnus4, "
+                        f"{st.core_steps} core steps/period), fallback "
                         f"hill or {magnus}"),
         }[problem.stability],
         "linear_solver": problem.linear_solver.name,

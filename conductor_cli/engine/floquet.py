@@ -1,13 +1,24 @@
 """Floquet multipliers of a periodic orbit from its monodromy matrix.
 
 The monodromy Phi(T) solves the variational equation Phi' = A(t) Phi, Phi(0) = I, with
-A(t) = df/dx(x(t)) along the orbit. Here it is built with the fourth-order Magnus integrator
-(two Gauss-Legendre nodes per step, h = T/M)::
+A(t) = df/dx(x(t)) along the orbit. Here it is built with a Magnus integrator of order 4 or 6
+(Gauss-Legendre nodes per step, h = T/M, A_i = A(t_k + c_i h))::
 
-    Omega_k = h/2 (A_1 + A_2) + (sqrt(3)/12) h^2 [A_2, A_1],    Phi(T) = prod_k expm(Omega_k)
+    Phi(T) = prod_k expm(Omega_k)
 
-with A_1,2 = A(t_k + h (1/2 -+ sqrt(3)/6)). The global error is O(h^4); the product is
-formed by pairwise (tree) reduction of batched matrix products. An independent check is
+    order 4 (c = 1/2 -+ sqrt(3)/6):
+        Omega = h/2 (A_1 + A_2) + (sqrt(3)/12) h^2 [A_2, A_1]
+    order 6 (c = 1/2 - sqrt(15)/10, 1/2, 1/2 + sqrt(15)/10; Blanes, Casas and Ros, BIT 40
+    (2000) 434-450, the sixth-order scheme with three Gauss nodes):
+        a_1 = h A_2,  a_2 = (sqrt(15) h / 3)(A_3 - A_1),  a_3 = (10 h / 3)(A_3 - 2 A_2 + A_1)
+        C_1 = [a_1, a_2],  C_2 = -(1/60) [a_1, 2 a_3 + C_1]
+        Omega = a_1 + a_3 / 12 + (1/240) [-20 a_1 - a_3 + C_1, a_2 + C_2]
+
+The global error is O(h^order) (tests/test_continuation.py fits both orders); the product is
+formed by pairwise (tree) reduction of batched matrix products. On the Aster 570 envelope
+windows (stiff damper modes) order 6 with 64 steps is as accurate as order 4 with 256 at a
+quarter of the cost, and 96 steps (the default) ten times more accurate (docs/performance.md,
+"The sixth-order monodromy"). An independent check is
 ``shooting.monodromy_by_variational_equations`` (adaptive Runge-Kutta on the variational
 equations).
 
@@ -22,7 +33,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-_GAUSS = np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0])
+#: the orders of the Magnus integrators and their Gauss-Legendre nodes on [0, 1]
+GAUSS_NODES = {
+    4: np.array([0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0]),
+    6: np.array([0.5 - np.sqrt(15.0) / 10.0, 0.5, 0.5 + np.sqrt(15.0) / 10.0]),
+}
+MAGNUS_ORDERS = tuple(GAUSS_NODES)
 
 
 #: float64 unit roundoff: the Taylor remainder bound of :func:`taylor_degree`
@@ -31,7 +47,7 @@ UNIT_ROUNDOFF = 2.0**-53
 MAX_TAYLOR_TERMS = 14
 #: the Jacobian samples of :func:`magnus_monodromy` are taken in chunks of at most this many
 #: bytes (a whole period at once below it: 2 x 256 x n^2 doubles is 32 MB at n = 125, 2.7 GB
-#: at n = 820, a 200-mode Aster span)
+#: at n = 820, a 200-mode Aster span; 3 x 96 x n^2 at order 6)
 MONODROMY_CHUNK_BYTES = 64 * 2**20
 
 
@@ -89,55 +105,82 @@ def batched_expm(mats: np.ndarray, terms: int = MAX_TAYLOR_TERMS) -> np.ndarray:
     return result
 
 
+def _commutator(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    return X @ Y - Y @ X
+
+
+def magnus_exponents(A: np.ndarray, h: float, order: int) -> np.ndarray:
+    """Omega_k of the module docstring from the Jacobian samples A (m, nodes, ..., n, n) at the
+    Gauss nodes of each of m steps of length h."""
+    if order == 4:
+        A1, A2 = A[:, 0], A[:, 1]
+        return 0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * _commutator(A2, A1)
+    if order != 6:
+        raise ValueError(f"Magnus order must be one of {MAGNUS_ORDERS}, not {order}")
+    A1, A2, A3 = A[:, 0], A[:, 1], A[:, 2]
+    a1 = h * A2
+    a2 = (np.sqrt(15.0) * h / 3.0) * (A3 - A1)
+    a3 = (10.0 * h / 3.0) * (A3 - 2.0 * A2 + A1)
+    c1 = _commutator(a1, a2)
+    c2 = (-1.0 / 60.0) * _commutator(a1, 2.0 * a3 + c1)
+    return a1 + a3 / 12.0 + (1.0 / 240.0) * _commutator(-20.0 * a1 - a3 + c1, a2 + c2)
+
+
+def _node_times(period: float, steps: int, order: int) -> tuple[float, np.ndarray]:
+    """(h, the times of the Gauss nodes of every step, step by step: (steps * nodes,))."""
+    h = period / steps
+    nodes = GAUSS_NODES[order]
+    return h, (h * np.arange(steps)[:, None] + h * nodes[None, :]).ravel()
+
+
 def magnus_monodromy(
-    jacobian_at, period: float, steps: int, scaling: np.ndarray | None = None
+    jacobian_at, period: float, steps: int, scaling: np.ndarray | None = None,
+    order: int = 4,
 ) -> np.ndarray:
-    """Monodromy matrix of Phi' = A(t) Phi over [0, period].
+    """Monodromy matrix of Phi' = A(t) Phi over [0, period] by the Magnus integrator of
+    ``order`` (4 or 6) with ``steps`` steps.
 
     ``jacobian_at(t)`` takes an array of times (m,) and returns A at those times (m, n, n).
     ``scaling`` (n,) optionally balances the matrices, A -> S A S^-1 with S = diag(scaling),
     before exponentiation (the monodromy is transformed back; multipliers are unchanged).
     """
-    h = period / steps
-    t0 = h * np.arange(steps)
-    times = (t0[:, None] + h * _GAUSS[None, :]).ravel()
+    if order not in GAUSS_NODES:
+        raise ValueError(f"Magnus order must be one of {MAGNUS_ORDERS}, not {order}")
+    h, times = _node_times(period, steps, order)
+    q = GAUSS_NODES[order].size
     n = (scaling.size if scaling is not None  # else one extra sample for the size
          else int(np.asarray(jacobian_at(times[:1])).shape[-1]))
-    chunk = max(1, min(steps, MONODROMY_CHUNK_BYTES // (2 * 8 * n * n)))
+    chunk = max(1, min(steps, MONODROMY_CHUNK_BYTES // (q * 8 * n * n)))
     product = None
     for start in range(0, steps, chunk):  # one chunk of steps at a time (memory)
         stop = min(steps, start + chunk)
-        A = jacobian_at(times[2 * start: 2 * stop])
-        A = A.reshape(stop - start, 2, n, n)
+        A = jacobian_at(times[q * start: q * stop])
+        A = A.reshape(stop - start, q, n, n)
         if scaling is not None:
             A = A * scaling[:, None] / scaling[None, :]
-        A1, A2 = A[:, 0], A[:, 1]
-        omega = 0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * (A2 @ A1 - A1 @ A2)
-        part = ordered_product(batched_expm(omega))
+        part = ordered_product(batched_expm(magnus_exponents(A, h, order)))
         product = part if product is None else part @ product
     if scaling is not None:
         product = product / scaling[:, None] * scaling[None, :]
     return product
 
 
-def magnus_factors(jacobian_at, period: float, steps: int) -> np.ndarray:
-    """The step propagators expm(Omega_k), k = 0..steps-1, of the fourth-order Magnus
-    integrator of the module docstring: a stack (steps, ..., n, n). ``jacobian_at`` may
-    return a batch of systems, (m, ..., n, n) for m times."""
-    h = period / steps
-    t0 = h * np.arange(steps)
-    A = jacobian_at((t0[:, None] + h * _GAUSS[None, :]).ravel())
-    A = A.reshape((steps, 2) + A.shape[1:])
-    A1, A2 = A[:, 0], A[:, 1]
-    return batched_expm(0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * (A2 @ A1 - A1 @ A2))
+def magnus_factors(jacobian_at, period: float, steps: int, order: int = 4) -> np.ndarray:
+    """The step propagators expm(Omega_k), k = 0..steps-1, of the Magnus integrator of
+    ``order`` (module docstring): a stack (steps, ..., n, n). ``jacobian_at`` may return a
+    batch of systems, (m, ..., n, n) for m times."""
+    h, times = _node_times(period, steps, order)
+    A = jacobian_at(times)
+    A = A.reshape((steps, GAUSS_NODES[order].size) + A.shape[1:])
+    return batched_expm(magnus_exponents(A, h, order))
 
 
-def magnus_propagators(jacobian_at, period: float, steps: int) -> np.ndarray:
+def magnus_propagators(jacobian_at, period: float, steps: int, order: int = 4) -> np.ndarray:
     """Phi(t_k) at the step boundaries t_k = k period / steps, k = 0..steps (Phi(0) = I,
-    Phi(period) the monodromy), by the fourth-order Magnus integrator: a stack
+    Phi(period) the monodromy), by the Magnus integrator of ``order``: a stack
     (steps + 1, n, n). For small n (a reduced core) the sequential prefix products cost
     little; the monodromy alone is :func:`magnus_monodromy`."""
-    factors = magnus_factors(jacobian_at, period, steps)
+    factors = magnus_factors(jacobian_at, period, steps, order)
     out = np.empty((steps + 1,) + factors.shape[1:], dtype=factors.dtype)
     out[0] = np.eye(factors.shape[-1])
     for k in range(steps):

@@ -396,7 +396,7 @@ class PeriodicOrbitProblem:
         if self.stability == "reduced":
             core = self.model.n_states >= FLOQUET_CORE_MIN_STATES
             result = reduced_floquet(self._hb(omega_s), z, self._omega_s(omega_s),
-                                     steps=self.settings.floquet_steps, floquet_core=core)
+                                     steps=self.settings.core_steps, floquet_core=core)
             if result.converged:
                 return result
             if not core or _hill_would_refine_many(result):
@@ -408,7 +408,8 @@ class PeriodicOrbitProblem:
         return self.monodromy_floquet(z, omega_s)
 
     def monodromy_floquet(self, z: np.ndarray, omega_s: float) -> FloquetResult:
-        """Multipliers from the monodromy matrix (fourth-order Magnus, floquet_steps steps)."""
+        """Multipliers from the monodromy matrix (Magnus of ``magnus_order``, floquet_steps
+        steps)."""
         model, hb, ws = self._model(omega_s), self._hb(omega_s), self._omega_s(omega_s)
         C, omega = hb.split(z)
         period = 2.0 * np.pi / omega
@@ -420,7 +421,8 @@ class PeriodicOrbitProblem:
         scaling[: model.d] = omega  # positions ~ velocities / omega
         x0 = hb.evaluate(C, [0.0])[:, 0]
         return floquet_from_monodromy(
-            magnus_monodromy(jac, period, self.settings.floquet_steps, scaling=scaling),
+            magnus_monodromy(jac, period, self.settings.floquet_steps, scaling=scaling,
+                             order=self.settings.magnus_order),
             flow_direction=model.rhs(x0, ws),
         )
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from conductor_cli.engine.floquet import MAGNUS_ORDERS
 from conductor_cli.model.params import ParameterError, param, validate_fields
 
 #: limits of the solver settings: beyond them a study is a memory or time bomb (issue 11), or
@@ -61,7 +62,15 @@ class SolverSettings:
     max_points       maximum number of points per branch
     newton_tol       corrector tolerance on the scaled residual and update
     newton_max_iter  corrector iterations before a step counts as failed
-    floquet_steps    Magnus steps per period for the monodromy matrix
+    floquet_steps    Magnus steps per period of the monodromy matrix (the 'monodromy'
+                     method and every fallback to it)
+    magnus_order     order of that Magnus integrator, 4 or 6 (floquet.py): 6 with 96 steps
+                     (the defaults) is about ten times more accurate than 4 with 256 on the
+                     Aster 570 envelope's stiff windows, at 0.4 of the cost (docs/
+                     performance.md, "The sixth-order monodromy"); 4 with 256 steps gives the
+                     multipliers of conductor 0.1
+    core_steps       Magnus steps per period of the reduced method's core (fourth order; its
+                     Floquet solutions are sampled on this grid for the coupling harmonics)
     bifurcation_tol  relative tolerance in omega_s when locating bifurcations
     hopf_amplitude   lock-in modal amplitude of the first orbit started from a Hopf point
     max_turn_degrees largest angle between consecutive tangents (weighted norm): sets the
@@ -100,8 +109,12 @@ class SolverSettings:
                               high=MAX_NEWTON_TOL)
     newton_max_iter: int = param(8, "corrector iterations", low=2, high=MAX_NEWTON_ITER,
                                  integer=True)
-    floquet_steps: int = param(256, "Magnus steps per period", low=2, high=MAX_FLOQUET_STEPS,
-                               integer=True)
+    floquet_steps: int = param(96, "Magnus steps per period of the monodromy", low=2,
+                               high=MAX_FLOQUET_STEPS, integer=True)
+    magnus_order: int = param(6, "order of the monodromy's Magnus integrator (4 or 6)", low=4,
+                              high=6, integer=True)
+    core_steps: int = param(256, "Magnus steps per period of the reduced method's core",
+                            low=8, high=MAX_FLOQUET_STEPS, integer=True)
     bifurcation_tol: float = param(1e-6, "relative omega_s tolerance of located bifurcations",
                                    low=0.0, open_low=True, high=MAX_BIFURCATION_TOL)
     hopf_amplitude: float = param(1e-3, "lock-in amplitude of the first orbit from a Hopf "
@@ -117,6 +130,9 @@ class SolverSettings:
         if self.samples != 0 and self.samples < 2 * self.harmonics + 1:
             raise ParameterError("samples", "must be 0 (automatic) or >= 2*harmonics+1",
                                  value=self.samples, allowed="0 or >= 2*harmonics+1")
+        if self.magnus_order not in MAGNUS_ORDERS:
+            raise ParameterError("magnus_order", "must be 4 or 6", value=self.magnus_order,
+                                 allowed="4 or 6")
         if not self.step_min <= self.step_initial <= self.step_max:
             raise ParameterError(
                 "step_initial", "must satisfy step_min <= step_initial <= step_max",
