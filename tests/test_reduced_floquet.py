@@ -258,6 +258,10 @@ class _CosineCoupling:
     def matrix(self, i, negative=False, rows=slice(None), cols=slice(None)):
         return self.M1[rows][:, cols]
 
+    def matrices(self, rows=slice(None), cols=slice(None)):
+        block = self.M1[rows][:, cols][None]
+        return block, block
+
 
 def test_floquet_core_second_order_is_exact_to_fourth_order_in_the_coupling():
     """A strongly modulated core (one exponent, modulation g = 3 at omega = 7: its Floquet
@@ -320,6 +324,10 @@ def test_floquet_core_with_a_constant_core_is_the_plain_second_order():
 
         def matrix(self, i, negative=False, rows=slice(None), cols=slice(None)):
             return self.mats[2 * i + int(negative)][rows][:, cols]
+
+        def matrices(self, rows=slice(None), cols=slice(None)):
+            return tuple(np.stack([self.matrix(i, neg, rows, cols) for i in range(self.count)])
+                         for neg in (False, True))
 
     M = Random()
     period = 2 * np.pi / omega
@@ -413,3 +421,25 @@ def test_fold_pair_certificate_only_when_the_block_and_the_stability_are_certain
     assert not refused([1.0 - 1e-6, 1.0 + 6e-6, 0.5], own_=small)
     assert refused([1.0 - 9e-6, 1.0 + 6e-6, 0.5], own_=small)
     assert refused([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5])
+
+
+def test_the_stacked_harmonics_equal_the_one_at_a_time_ones():
+    """EigenbasisHarmonics.matrices (every harmonic at once, for the time parts) equals
+    matrix() harmonic by harmonic, for a row and column selection (without self-damping;
+    with it: tests/test_self_damping_engine.py)."""
+    from conductor_cli.engine.floquet_perturbation import eigenbasis_harmonics
+    from conductor_cli.engine.hill_floquet import averaged_jacobian
+
+    problem, orbits = _orbits(8)
+    z, ws = orbits[0]
+    hb = problem.hb
+    C, _ = hb.split(z)
+    lam, V = np.linalg.eig(averaged_jacobian(hb, C, ws))
+    M = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V))
+    rows, cols = np.array([0, 3, 5, 7]), np.array([1, 2, 6])
+    pos, neg = M.matrices(rows, cols)
+    assert pos.shape == neg.shape == (M.count, rows.size, cols.size)
+    for i in range(M.count):
+        for got, negative in ((pos[i], False), (neg[i], True)):
+            want = M.matrix(i, negative, rows=rows, cols=cols)
+            assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.max(np.abs(want)))

@@ -128,6 +128,27 @@ class EigenbasisHarmonics:
                                        + c[1][:, None] * self.sd_right[1][:, cols])
         return M
 
+    def matrices(self, rows=slice(None), cols=slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """(M_k, M_-k) for every k = 1..2H at once, only ``rows`` and ``cols``: two stacks
+        (2H, |rows|, |cols|), each layer equal to :meth:`matrix` (the factors indexed once)."""
+        A_w, B_w = self.A_w[rows], self.B_w[:, cols]
+        G_s = self.G_s[rows][:, cols]
+        left, right = self.left[rows], self.right[:, cols]
+        sd_left = None if self.sd_left is None else self.sd_left[rows]
+        sd_right = None if self.sd_left is None else self.sd_right[:, :, cols]
+
+        def stack(conj):
+            M = (A_w[None] @ conj(self.Q)) @ B_w[None]
+            M += conj(self.stretch)[:, None, None] * G_s[None]
+            M += (left[None] * conj(self.coef).T[:, None, :]) @ right[None]
+            if sd_left is not None:
+                c = conj(self.sd_coef)  # (2, N, 2H)
+                M += sd_left[None] @ (c[0].T[:, :, None] * sd_right[0][None]
+                                      + c[1].T[:, :, None] * sd_right[1][None])
+            return M
+
+        return stack(lambda x: x), stack(np.conj)
+
 
 def eigenbasis_harmonics(hb: HarmonicBalance, C: np.ndarray, omega_s: float, V: np.ndarray,
                          V_inv: np.ndarray) -> EigenbasisHarmonics:

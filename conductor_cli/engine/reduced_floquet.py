@@ -144,8 +144,7 @@ def _time_parts(M: EigenbasisHarmonics, rows, cols, omega: float, times: np.ndar
                 ) -> np.ndarray:
     """P[rows, cols](t) = sum_{k != 0} M_k[rows, cols] e^{i k omega t} at ``times``:
     (m, |rows|, |cols|)."""
-    pos = np.stack([M.matrix(i, rows=rows, cols=cols) for i in range(M.count)])
-    neg = np.stack([M.matrix(i, True, rows=rows, cols=cols) for i in range(M.count)])
+    pos, neg = M.matrices(rows, cols)
     phase = np.exp(1j * omega * np.outer(times, np.arange(1, M.count + 1)))
     count, a, b = pos.shape
     # one matrix product over the harmonics (BLAS: np.einsum without a path loops in C,
@@ -225,22 +224,25 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
     effective = np.zeros((K.size, K.size), dtype=complex)
     ratio_core = np.zeros((K.size, W.size))
     weight_core = np.zeros((K.size, W.size))
+    # The core's terms at harmonic k are the others' at -k, transposed: G_-k[j, c] H_k[c, j]
+    # is num below at -k, and beta_j - lambda_c + i k omega is minus its gap there. So each
+    # harmonic's num, gap and quotient serve both sums (the ratios and weights summed over
+    # all k are the same; the shifts to rounding).
     with np.errstate(divide="ignore", invalid="ignore"):
         for f, k in enumerate(k_of):
             if 2 * abs(k) >= steps:  # the Nyquist harmonic has no partner
                 continue
             num = H[minus[f]] * G[f].T  # H_-k[c, j] G_k[j, c]  (W, j)
             gap = lam_W[:, None] - beta[None, :] + 1j * k * omega
-            shift_other += np.sum(num / gap, axis=1)
-            np.maximum(ratio_other, np.max(np.sqrt(np.abs(num)) / np.abs(gap), axis=1),
-                       out=ratio_other)
-            num_k = G[minus[f]] * H[f].T  # G_-k[j, c] H_k[c, j]  (j, W)
-            gap_k = beta[:, None] - lam_W[None, :] + 1j * k * omega  # (j, W)
-            inv = 1.0 / gap_k
-            # G_-k[j, c] H_k[c, j'] (1/gap_jc + 1/gap_j'c) / 2
+            quotient = num / gap
+            shift_other += np.sum(quotient, axis=1)
+            ratio = np.sqrt(np.abs(num)) / np.abs(gap)
+            np.maximum(ratio_other, np.max(ratio, axis=1), out=ratio_other)
+            np.maximum(ratio_core, ratio.T, out=ratio_core)  # the core's, at -k
+            weight_core += np.abs(quotient).T  # the core's, at -k
+            # G_-k[j, c] H_k[c, j'] (1/gap_jc + 1/gap_j'c) / 2, gap_jc = -gap[c, j] at -k
+            inv = 1.0 / (beta[:, None] - lam_W[None, :] + 1j * k * omega)  # (j, W)
             effective += 0.5 * ((G[minus[f]] * inv) @ H[f] + G[minus[f]] @ (H[f] * inv.T))
-            np.maximum(ratio_core, np.sqrt(np.abs(num_k)) / np.abs(gap_k), out=ratio_core)
-            weight_core += np.abs(num_k * inv)
     shift_other[~np.isfinite(shift_other)] = np.inf
     effective[~np.isfinite(effective)] = np.inf
     ratio_other[~np.isfinite(ratio_other)] = np.inf
