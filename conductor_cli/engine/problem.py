@@ -188,9 +188,9 @@ def stability_method_for(setting: str, model: ConductorModel) -> str:
 
 #: the reduced method's Floquet core (after the plain split failed) from this many states; below
 #: it the monodromy costs less than the core's rounds (bench/floquet_crossover.py, the Aster
-#: 1 m/s orbit: core 0.027 s vs monodromy 0.017 s at 28 states, 0.034 vs 0.047 s at 44, 0.043
-#: vs 0.133 s at 66; an envelope window of 26 states whose core took two rounds: 0.09 s vs
-#: 0.012 s)
+#: 1 m/s orbit, with the sixth-order monodromy of 96 steps: core 0.024 s vs monodromy 0.021 s
+#: at 44 states, 0.026 vs 0.031 s at 52, 0.030 vs 0.052 s at 66; with the fourth-order one of
+#: 256 steps before: 0.034 vs 0.047 s at 44, 0.043 vs 0.133 s at 66)
 FLOQUET_CORE_MIN_STATES = 48
 
 HILL_MAX_REFINED = 8  # reduced fallback: Hill below this many uncertified exponents > 0.5
