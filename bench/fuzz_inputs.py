@@ -37,8 +37,8 @@ BIG = "1" + "0" * 400
 NUMERIC_MODEL = ("xi_s", "alpha_1", "alpha_2", "c_d", "k", "gamma", "s", "mu", "f_L", "alpha",
                  "F", "G", "C_L0", "lambda", "beam_modes", "lock_in_mode", "time_scale")
 SOLVER_NUMERIC = ("harmonics", "samples", "step_initial", "step_min", "step_max", "max_points",
-                  "newton_tol", "newton_max_iter", "floquet_steps", "bifurcation_tol",
-                  "hopf_amplitude", "max_turn_degrees")
+                  "newton_tol", "newton_max_iter", "floquet_steps", "magnus_order",
+                  "core_steps", "bifurcation_tol", "hopf_amplitude", "max_turn_degrees")
 NONFINITE = (".nan", ".inf", "-.inf", ".NaN", "+.inf")
 
 
