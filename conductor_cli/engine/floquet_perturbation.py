@@ -118,36 +118,29 @@ class EigenbasisHarmonics:
     def matrix(self, i: int, negative: bool = False, rows=slice(None), cols=slice(None)
                ) -> np.ndarray:
         """M_k (``negative``: M_-k) for k = i + 1, optionally only some rows and columns."""
-        conj = np.conj if negative else (lambda x: x)
-        M = (self.A_w[rows] @ conj(self.Q[i])) @ self.B_w[:, cols]
-        M += conj(self.stretch[i]) * self.G_s[rows][:, cols]
-        M += (self.left[rows] * conj(self.coef[:, i])[None, :]) @ self.right[:, cols]
-        if self.sd_left is not None:
-            c = conj(self.sd_coef[:, :, i])
-            M += self.sd_left[rows] @ (c[0][:, None] * self.sd_right[0][:, cols]
-                                       + c[1][:, None] * self.sd_right[1][:, cols])
-        return M
+        return self._stack(slice(i, i + 1), negative, rows, cols)[0]
 
     def matrices(self, rows=slice(None), cols=slice(None)) -> tuple[np.ndarray, np.ndarray]:
         """(M_k, M_-k) for every k = 1..2H at once, only ``rows`` and ``cols``: two stacks
-        (2H, |rows|, |cols|), each layer equal to :meth:`matrix` (the factors indexed once)."""
-        A_w, B_w = self.A_w[rows], self.B_w[:, cols]
-        G_s = self.G_s[rows][:, cols]
-        left, right = self.left[rows], self.right[:, cols]
-        sd_left = None if self.sd_left is None else self.sd_left[rows]
-        sd_right = None if self.sd_left is None else self.sd_right[:, :, cols]
+        (2H, |rows|, |cols|), layer i equal to :meth:`matrix` (i)."""
+        every = slice(None)
+        return (self._stack(every, False, rows, cols), self._stack(every, True, rows, cols))
 
-        def stack(conj):
-            M = (A_w[None] @ conj(self.Q)) @ B_w[None]
-            M += conj(self.stretch)[:, None, None] * G_s[None]
-            M += (left[None] * conj(self.coef).T[:, None, :]) @ right[None]
-            if sd_left is not None:
-                c = conj(self.sd_coef)  # (2, N, 2H)
-                M += sd_left[None] @ (c[0].T[:, :, None] * sd_right[0][None]
-                                      + c[1].T[:, :, None] * sd_right[1][None])
-            return M
-
-        return stack(lambda x: x), stack(np.conj)
+    def _stack(self, harmonics: slice, negative: bool, rows, cols) -> np.ndarray:
+        """M_k (``negative``: M_-k) for the harmonics k - 1 in ``harmonics``, rows and columns
+        selected: (count, |rows|, |cols|), from the factored form of the class docstring."""
+        conj = np.conj if negative else (lambda x: x)
+        Q, stretch = conj(self.Q[harmonics]), conj(self.stretch[harmonics])
+        coef = conj(self.coef[:, harmonics])  # (r, count)
+        M = (self.A_w[rows][None] @ Q) @ self.B_w[:, cols][None]
+        M += stretch[:, None, None] * self.G_s[rows][:, cols][None]
+        M += (self.left[rows][None] * coef.T[:, None, :]) @ self.right[:, cols][None]
+        if self.sd_left is not None:
+            c = conj(self.sd_coef[:, :, harmonics])  # (2, N, count)
+            M += self.sd_left[rows][None] @ (
+                c[0].T[:, :, None] * self.sd_right[0][:, cols][None]
+                + c[1].T[:, :, None] * self.sd_right[1][:, cols][None])
+        return M
 
 
 def eigenbasis_harmonics(hb: HarmonicBalance, C: np.ndarray, omega_s: float, V: np.ndarray,
