@@ -5,9 +5,9 @@ monodromy, docs/performance.md).
         --modes 40 106 150 188 [--every 3] [--out bench/results/magnus_order.json]
 
 Traces the envelope job of each mode (``envelope_compute``), takes every ``--every``-th
-orbit of its branches and computes the monodromy (``floquet.magnus_monodromy``, balanced
-as ``PeriodicOrbitProblem.monodromy_floquet``) at order 4 with 256 and 1024 steps and at
-order 6 with 32 ... 128 steps, against order 6 with 1024 steps. Per method: the largest
+orbit of its branches and computes the monodromy (``PeriodicOrbitProblem.monodromy``) at
+order 4 with 256 and 1024 steps and at order 6 with 32 ... 128 steps, against order 6 with
+1024 steps. Per method: the largest
 distance of a multiplier with |mu| > 0.5 from the nearest reference multiplier (median and
 maximum over the orbits) and the CPU time of one monodromy (median).
 """
@@ -24,7 +24,6 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from conductor_cli.engine.families import lock_in_natural_frequency
-from conductor_cli.engine.floquet import magnus_monodromy
 from conductor_cli.engine.problem import PeriodicOrbitProblem
 from conductor_cli.model.equations import ConductorModel
 from conductor_cli.study.envelope import envelope_compute, envelope_study
@@ -32,16 +31,6 @@ from conductor_cli.study.schema import load_study
 
 METHODS = [(4, 256), (4, 1024), (6, 32), (6, 48), (6, 64), (6, 96), (6, 128)]
 REFERENCE = (6, 1024)
-
-
-def orbit_jacobian(problem: PeriodicOrbitProblem, point):
-    """(jacobian_at, period, scaling) of an orbit, as PeriodicOrbitProblem.monodromy_floquet."""
-    model, hb = problem._model(point.omega_s), problem._hb(point.omega_s)
-    ws = problem._omega_s(point.omega_s)
-    C, omega = hb.split(point.z)
-    scaling = np.ones(model.n_states)
-    scaling[: model.d] = omega
-    return (lambda t: model.jacobian(hb.evaluate(C, omega * t), ws)), 2 * np.pi / omega, scaling
 
 
 def main() -> None:
@@ -64,12 +53,11 @@ def main() -> None:
                                            omega_ref=lock_in_natural_frequency(families.params))
             points = [p for b in families for p in b.points if p.observables.amplitude > 0]
             for p in points[:: args.every]:
-                jac, period, scaling = orbit_jacobian(problem, p)
-                ref = np.linalg.eigvals(magnus_monodromy(jac, period, REFERENCE[1], scaling,
-                                                         order=REFERENCE[0]))
+                ref = np.linalg.eigvals(problem.monodromy(p.z, p.omega_s, REFERENCE[1],
+                                                          REFERENCE[0]))
                 for order, steps in METHODS:
                     t0 = time.process_time()
-                    M = magnus_monodromy(jac, period, steps, scaling, order=order)
+                    M = problem.monodromy(p.z, p.omega_s, steps, order)
                     times[(order, steps)].append(time.process_time() - t0)
                     mu = np.linalg.eigvals(M)
                     errors[(order, steps)].append(max(float(np.min(np.abs(m - ref)))

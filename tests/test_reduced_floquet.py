@@ -62,6 +62,14 @@ def test_eigenbasis_harmonics_are_those_of_the_dense_jacobian():
     rows = np.array([0, 3])
     part = M.matrix(2, True, rows=rows, cols=rows)
     assert np.allclose(part, M.matrix(2, True)[np.ix_(rows, rows)], rtol=1e-13, atol=0)
+    # every harmonic at once (the time parts of the Floquet core), rows and columns selected
+    rows, cols = np.array([0, 3, 5, 7]), np.array([1, 2, 6])
+    stacks = M.matrices(rows, cols)
+    for negative, stack in zip((False, True), stacks, strict=True):
+        assert stack.shape == (M.count, rows.size, cols.size)
+        for i in range(M.count):
+            ref = V_inv @ (np.conj(Jk[:, :, i]) if negative else Jk[:, :, i]) @ V
+            assert np.max(np.abs(stack[i] - ref[np.ix_(rows, cols)])) < 1e-12 * scale
 
 
 def test_second_order_of_a_two_by_two_system_is_the_exact_expansion():
@@ -422,24 +430,3 @@ def test_fold_pair_certificate_only_when_the_block_and_the_stability_are_certain
     assert refused([1.0 - 9e-6, 1.0 + 6e-6, 0.5], own_=small)
     assert refused([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5])
 
-
-def test_the_stacked_harmonics_equal_the_one_at_a_time_ones():
-    """EigenbasisHarmonics.matrices (every harmonic at once, for the time parts) equals
-    matrix() harmonic by harmonic, for a row and column selection (without self-damping;
-    with it: tests/test_self_damping_engine.py)."""
-    from conductor_cli.engine.floquet_perturbation import eigenbasis_harmonics
-    from conductor_cli.engine.hill_floquet import averaged_jacobian
-
-    problem, orbits = _orbits(8)
-    z, ws = orbits[0]
-    hb = problem.hb
-    C, _ = hb.split(z)
-    lam, V = np.linalg.eig(averaged_jacobian(hb, C, ws))
-    M = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V))
-    rows, cols = np.array([0, 3, 5, 7]), np.array([1, 2, 6])
-    pos, neg = M.matrices(rows, cols)
-    assert pos.shape == neg.shape == (M.count, rows.size, cols.size)
-    for i in range(M.count):
-        for got, negative in ((pos[i], False), (neg[i], True)):
-            want = M.matrix(i, negative, rows=rows, cols=cols)
-            assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.max(np.abs(want)))

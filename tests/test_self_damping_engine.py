@@ -75,6 +75,14 @@ def test_structured_jacobian_with_self_damping_is_the_dense_jacobian():
         for negative in (False, True):
             ref = Vi @ (np.conj(Jk[:, :, i]) if negative else Jk[:, :, i]) @ Vc
             assert np.max(np.abs(M.matrix(i, negative) - ref)) < 1e-12 * top, (i, negative)
+    # every harmonic at once (the time parts of the Floquet core), rows and columns selected
+    assert M.sd_left is not None
+    rows, cols = np.array([0, 2, 9, 11]), np.array([1, 4, 6])
+    for negative, stack in zip((False, True), M.matrices(rows, cols), strict=True):
+        assert stack.shape == (M.count, rows.size, cols.size)
+        for i in range(M.count):
+            ref = Vi @ (np.conj(Jk[:, :, i]) if negative else Jk[:, :, i]) @ Vc
+            assert np.max(np.abs(stack[i] - ref[np.ix_(rows, cols)])) < 1e-12 * top
 
 
 def test_methods_with_self_damping_are_the_chosen_ones():
@@ -172,21 +180,3 @@ def test_self_damping_at_16_modes():
     _compare_solvers(16)
     _compare_reduced_with_monodromy(16)
 
-
-def test_the_stacked_harmonics_with_self_damping_equal_the_one_at_a_time_ones():
-    """EigenbasisHarmonics.matrices with the self-damping factors equals matrix() harmonic by
-    harmonic (rows and columns selected), on an orbit of the 8-mode lock-in branch."""
-    branch = next(b for b in _families(8)["structured"] if b.family == "lock-in")
-    point = next(p for p in branch.points if p.regular and p.observables.amplitude > 1e-3)
-    hb = PeriodicOrbitProblem(ConductorModel(ModelParams.from_dict(
-        {"beam_modes": 8, "self_damping": TERM})), SolverSettings(harmonics=6)).hb
-    C, _ = hb.split(point.z)
-    lam, V = np.linalg.eig(averaged_jacobian(hb, C, point.omega_s))
-    M = eigenbasis_harmonics(hb, C, point.omega_s, V, np.linalg.inv(V))
-    assert M.sd_left is not None
-    rows, cols = np.array([0, 2, 9, 11]), np.array([1, 4, 6])
-    pos, neg = M.matrices(rows, cols)
-    for i in range(M.count):
-        for got, negative in ((pos[i], False), (neg[i], True)):
-            want = M.matrix(i, negative, rows=rows, cols=cols)
-            assert np.allclose(got, want, rtol=1e-13, atol=1e-13 * np.max(np.abs(want)))

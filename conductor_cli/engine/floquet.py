@@ -109,14 +109,21 @@ def _commutator(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return X @ Y - Y @ X
 
 
+def gauss_nodes(order: int) -> np.ndarray:
+    """The Gauss-Legendre nodes on [0, 1] of the Magnus integrator of ``order``; ValueError
+    for an order that has none."""
+    if order not in GAUSS_NODES:
+        raise ValueError(f"Magnus order must be one of {MAGNUS_ORDERS}, not {order}")
+    return GAUSS_NODES[order]
+
+
 def magnus_exponents(A: np.ndarray, h: float, order: int) -> np.ndarray:
     """Omega_k of the module docstring from the Jacobian samples A (m, nodes, ..., n, n) at the
     Gauss nodes of each of m steps of length h."""
+    gauss_nodes(order)
     if order == 4:
         A1, A2 = A[:, 0], A[:, 1]
         return 0.5 * h * (A1 + A2) + (np.sqrt(3.0) / 12.0) * h * h * _commutator(A2, A1)
-    if order != 6:
-        raise ValueError(f"Magnus order must be one of {MAGNUS_ORDERS}, not {order}")
     A1, A2, A3 = A[:, 0], A[:, 1], A[:, 2]
     a1 = h * A2
     a2 = (np.sqrt(15.0) * h / 3.0) * (A3 - A1)
@@ -129,8 +136,7 @@ def magnus_exponents(A: np.ndarray, h: float, order: int) -> np.ndarray:
 def _node_times(period: float, steps: int, order: int) -> tuple[float, np.ndarray]:
     """(h, the times of the Gauss nodes of every step, step by step: (steps * nodes,))."""
     h = period / steps
-    nodes = GAUSS_NODES[order]
-    return h, (h * np.arange(steps)[:, None] + h * nodes[None, :]).ravel()
+    return h, (h * np.arange(steps)[:, None] + h * gauss_nodes(order)[None, :]).ravel()
 
 
 def magnus_monodromy(
@@ -144,10 +150,8 @@ def magnus_monodromy(
     ``scaling`` (n,) optionally balances the matrices, A -> S A S^-1 with S = diag(scaling),
     before exponentiation (the monodromy is transformed back; multipliers are unchanged).
     """
-    if order not in GAUSS_NODES:
-        raise ValueError(f"Magnus order must be one of {MAGNUS_ORDERS}, not {order}")
     h, times = _node_times(period, steps, order)
-    q = GAUSS_NODES[order].size
+    q = gauss_nodes(order).size
     n = (scaling.size if scaling is not None  # else one extra sample for the size
          else int(np.asarray(jacobian_at(times[:1])).shape[-1]))
     chunk = max(1, min(steps, MONODROMY_CHUNK_BYTES // (q * 8 * n * n)))
@@ -171,7 +175,7 @@ def magnus_factors(jacobian_at, period: float, steps: int, order: int = 4) -> np
     batch of systems, (m, ..., n, n) for m times."""
     h, times = _node_times(period, steps, order)
     A = jacobian_at(times)
-    A = A.reshape((steps, GAUSS_NODES[order].size) + A.shape[1:])
+    A = A.reshape((steps, gauss_nodes(order).size) + A.shape[1:])
     return batched_expm(magnus_exponents(A, h, order))
 
 

@@ -407,24 +407,29 @@ class PeriodicOrbitProblem:
                 return result
         return self.monodromy_floquet(z, omega_s)
 
-    def monodromy_floquet(self, z: np.ndarray, omega_s: float) -> FloquetResult:
-        """Multipliers from the monodromy matrix (Magnus of ``magnus_order``, floquet_steps
-        steps)."""
+    def monodromy(self, z: np.ndarray, omega_s: float, steps: int | None = None,
+                  order: int | None = None) -> np.ndarray:
+        """The monodromy matrix of the orbit z at omega_s by the Magnus integrator of
+        ``order`` with ``steps`` steps (by default the settings' magnus_order and
+        floquet_steps), on matrices balanced by diag(omega, ..., 1, ...)."""
         model, hb, ws = self._model(omega_s), self._hb(omega_s), self._omega_s(omega_s)
         C, omega = hb.split(z)
-        period = 2.0 * np.pi / omega
 
         def jac(times):
             return model.jacobian(hb.evaluate(C, omega * times), ws)
 
         scaling = np.ones(model.n_states)
         scaling[: model.d] = omega  # positions ~ velocities / omega
+        return magnus_monodromy(jac, 2.0 * np.pi / omega, steps or self.settings.floquet_steps,
+                                scaling=scaling, order=order or self.settings.magnus_order)
+
+    def monodromy_floquet(self, z: np.ndarray, omega_s: float) -> FloquetResult:
+        """Multipliers from the monodromy matrix (:meth:`monodromy` with the settings')."""
+        model, hb, ws = self._model(omega_s), self._hb(omega_s), self._omega_s(omega_s)
+        C, _ = hb.split(z)
         x0 = hb.evaluate(C, [0.0])[:, 0]
-        return floquet_from_monodromy(
-            magnus_monodromy(jac, period, self.settings.floquet_steps, scaling=scaling,
-                             order=self.settings.magnus_order),
-            flow_direction=model.rhs(x0, ws),
-        )
+        return floquet_from_monodromy(self.monodromy(z, omega_s),
+                                      flow_direction=model.rhs(x0, ws))
 
     def observables(self, z: np.ndarray, omega_s: float, span: bool = True) -> Observables:
         """Amplitudes of the orbit: lock-in coordinate, span maximum, damper strokes.

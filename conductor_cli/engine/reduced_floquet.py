@@ -226,8 +226,8 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
     weight_core = np.zeros((K.size, W.size))
     # The core's terms at harmonic k are the others' at -k, transposed: G_-k[j, c] H_k[c, j]
     # is num below at -k, and beta_j - lambda_c + i k omega is minus its gap there. So each
-    # harmonic's num, gap and quotient serve both sums (the ratios and weights summed over
-    # all k are the same; the shifts to rounding).
+    # harmonic's num, gap and quotient serve both sums (over all k the core's ratios are the
+    # same numbers, its weights the same to rounding).
     with np.errstate(divide="ignore", invalid="ignore"):
         for f, k in enumerate(k_of):
             if 2 * abs(k) >= steps:  # the Nyquist harmonic has no partner
