@@ -43,15 +43,30 @@ def _two_damper_problem():
     return PeriodicOrbitProblem(ConductorModel(params))
 
 
-def test_eigenbasis_harmonics_are_those_of_the_dense_jacobian():
+@pytest.mark.parametrize("stack", ["kept", "kept, M_-k formed", "per request"])
+def test_eigenbasis_harmonics_are_those_of_the_dense_jacobian(stack, monkeypatch):
     """M_k = V^-1 J_k V from the structure equals the transform of the harmonics of the
-    model's dense Jacobian sampled along the orbit (every k = +-1..+-2H)."""
+    model's dense Jacobian sampled along the orbit (every k = +-1..+-2H): with every M_k kept
+    formed and M_-k = P conj(M_k) P^T (P the conjugate pairing of V's columns), with M_-k
+    formed from the factors too, and from the factors at each request (the stack above
+    FULL_STACK_BYTES)."""
+    from dataclasses import replace
+
+    from conductor_cli.engine import floquet_perturbation
+
     problem = _two_damper_problem()
     hb = problem.hb
     C = np.random.default_rng(1).normal(size=(hb.n_states, hb.K)) / (1.0 + np.arange(hb.K))
     lam, V = np.linalg.eig(averaged_jacobian(hb, C, 390.0))
     V_inv = np.linalg.inv(V)
     M = eigenbasis_harmonics(hb, C, 390.0, V, V_inv)
+    assert M.conjugate_of is not None and np.iscomplexobj(V)
+    assert np.array_equal(np.conj(V), V[:, M.conjugate_of])
+    if stack == "kept, M_-k formed":
+        M = replace(M, conjugate_of=None)
+    if stack == "per request":
+        monkeypatch.setattr(floquet_perturbation, "FULL_STACK_BYTES", 0)
+    assert (M._full is None) == (stack == "per request")
     J = problem.model.jacobian(hb.samples(C), 390.0)
     Jk = harmonics_of_samples(np.moveaxis(J, 0, -1), 2 * hb.harmonics)
     scale = np.max(np.abs(V_inv @ Jk[:, :, 0] @ V))
@@ -70,6 +85,59 @@ def test_eigenbasis_harmonics_are_those_of_the_dense_jacobian():
         for i in range(M.count):
             ref = V_inv @ (np.conj(Jk[:, :, i]) if negative else Jk[:, :, i]) @ V
             assert np.max(np.abs(stack[i] - ref[np.ix_(rows, cols)])) < 1e-12 * scale
+
+
+def test_conjugate_columns_pair_the_eigenvectors_of_a_real_matrix_only():
+    """numpy's eigenvectors of a real matrix: each column's conjugate is a column (a real
+    one itself); a complex matrix's are not so paired (None)."""
+    from conductor_cli.engine.floquet_perturbation import conjugate_columns
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(9, 9))
+    _, V = np.linalg.eig(A)
+    pi = conjugate_columns(V)
+    assert pi is not None and np.array_equal(np.conj(V), V[:, pi])
+    assert np.array_equal(pi[pi], np.arange(9)) and np.any(pi != np.arange(9))
+    _, V_c = np.linalg.eig(A + 1j * rng.normal(size=(9, 9)))
+    assert conjugate_columns(V_c) is None
+
+
+def test_core_coupling_skips_only_negligible_grid_harmonics():
+    """The grid harmonics negligible_grid_harmonics skips (most of the 256 on the lock-in
+    and wake orbits: measured 244 and 248) change the core coupling's terms by less than
+    the bound they are skipped by (1e-15 of T, in |mu| / |mu|; measured 5.7e-19 and 2.4e-21
+    of terms up to 9e-8)."""
+    import conductor_cli.engine.reduced_floquet as rf
+    from conductor_cli.engine.floquet_perturbation import pair_terms
+    from conductor_cli.engine.reduced_floquet import core_coupling, core_set
+
+    original = rf.negligible_grid_harmonics
+
+    def counting(*args, **kw):
+        mask = original(*args, **kw)
+        skipped["n"] = int(mask.sum())
+        return mask
+
+    problem, orbits = _orbits(8)
+    hb = problem.hb
+    skipped = {}
+    for z, ws in orbits:
+        C, omega = hb.split(z)
+        period = 2 * np.pi / omega
+        lam, V = np.linalg.eig(averaged_jacobian(hb, C, ws))
+        M = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V))
+        ratio = np.max(pair_terms(lam, M, omega, period).ratio, axis=1)
+        core = core_set(lam, ratio, np.zeros(lam.size), omega, 1e-2, np.inf)
+        skipped = {}
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(rf, "negligible_grid_harmonics", counting)
+            fast = core_coupling(lam, M, core, omega, 256)
+        full = core_coupling(lam, M, core, omega, 256, negligible=0.0)
+        assert skipped["n"] > 128
+        for a, b in ((fast.shift_other, full.shift_other), (fast.effective, full.effective)):
+            assert period * np.max(np.abs(a - b)) < 1e-15
+        assert np.allclose(fast.ratio_other, full.ratio_other, rtol=1e-6, atol=1e-8)
+        assert np.array_equal(fast.mu, full.mu)
 
 
 def test_second_order_of_a_two_by_two_system_is_the_exact_expansion():
@@ -388,14 +456,14 @@ def test_pair_mean_bound_holds_for_a_nearly_double_pair():
     assert moved_one > 10 * bound
 
 
-def test_fold_pair_certificate_only_when_the_block_and_the_stability_are_certain():
-    """The trivial multiplier and its nearest core partner within FOLD_PAIR_NEAR get the block
-    estimate and pair_error their own larger estimate; refused (estimates unchanged,
-    pair_error 0) when the partner's own estimate reaches the unit circle, when an own
-    estimate reaches half the gap or PAIR_TOL, when the block estimate is above the
-    tolerance, when the pair is complex, when the trivial multiplier is farther than
-    PAIR_TOL from 1, when the partner from the trace (trivial at exactly 1) lies on the other
-    side of the unit circle, or when no partner is near."""
+def test_fold_pair_certificate_from_the_own_estimates_or_from_the_pair_sum():
+    """The trivial multiplier and its nearest core partner within FOLD_PAIR_NEAR, with the
+    block estimate below the tolerance, get that block estimate. 'own': the computed pair is
+    kept and known to its larger own estimate when that and the stability are certain one by
+    one. Else 'trace': the trivial one set to exactly 1, the partner to the pair's real sum
+    minus 1, known to twice the block estimate, its stability undecided within that of the
+    circle. Unchanged when the block estimate is above the tolerance, when the pair's sum is
+    not real, or when no partner is near."""
     from conductor_cli.engine.reduced_floquet import (
         FOLD_PAIR_NEAR,
         PAIR_TOL,
@@ -410,23 +478,45 @@ def test_fold_pair_certificate_only_when_the_block_and_the_stability_are_certain
     mu = np.array([1.0, 1.0 + 3e-4, 0.5])
     block = pair_mean_bound(mix, [0, 1], rows)
     assert block > 0.5 * (rows[0] + rows[1])  # the third row counts through P
-    out, err = _fold_pair_certificate(mu, 0, mix, rows, own, 1e-7)
-    assert err == 5e-6 and np.allclose(out, [block, block, 1e-9], rtol=1e-12)
 
-    def refused(mu_core, rows_=rows, own_=own):
-        out, err = _fold_pair_certificate(np.asarray(mu_core), 0, mix, rows_, own_, 1e-7)
-        return err == 0.0 and np.array_equal(out, own_)
+    def certify(mu_core, rows_=rows, own_=own):
+        return _fold_pair_certificate(np.asarray(mu_core, dtype=complex), 0, mix, rows_, own_,
+                                      1e-7)
 
-    assert refused([1.0, (1.0 + 1e-6) * np.exp(3e-4j), 0.5])  # |mu| - 1 below 5e-6
-    assert refused([1.0, 1.0 + 8e-6, 0.5])  # own 5e-6 above half the gap
-    assert refused(mu, own_=np.array([4e-8, 2 * PAIR_TOL, 1e-9]))
-    assert refused(mu, rows_=rows * 100)  # block estimate above 1e-7
-    assert refused([1.0 + 1e-4j, 1.0 + 3e-4 - 1e-4j, 0.5])  # a complex pair
-    assert refused([1.0 - 2 * PAIR_TOL, 1.0 + 3e-4, 0.5])  # the trivial one off 1
-    # the partner says unstable (1 + 6e-6), the trace with the trivial at 1 says stable
-    # (1 - 3e-6); everything else would pass
+    fold = certify(mu)
+    assert fold.mode == "own" and fold.error == 5e-6 and fold.decided
+    assert np.allclose(fold.estimates, [block, block, 1e-9], rtol=1e-12)
+    assert np.array_equal(fold.multipliers, mu)
+
+    def unchanged(fold, own_=own):
+        return fold.mode == "" and fold.error == 0.0 and np.array_equal(fold.estimates, own_)
+
+    def trace(fold, partner):
+        return (fold.mode == "trace" and fold.error == 2 * block
+                and np.allclose(fold.estimates, [block, block, 1e-9], rtol=1e-12)
+                and fold.multipliers[0] == 1.0 and fold.multipliers[2] == 0.5
+                and abs(fold.multipliers[1] - partner) < 1e-15)
+
+    # the own estimates too large or the stability not certain one by one: from the sum
+    assert trace(certify([1.0, 1.0 + 8e-6, 0.5]), 1.0 + 8e-6)  # own above half the gap
+    assert trace(certify(mu, own_=np.array([4e-8, 2 * PAIR_TOL, 1e-9])), 1.0 + 3e-4)
+    assert trace(certify([1.0 + 1e-4j, 1.0 + 3e-4 - 1e-4j, 0.5]), 1.0 + 3e-4)  # complex
+    assert trace(certify([1.0 - 2 * PAIR_TOL, 1.0 + 3e-4, 0.5]), 1.0 + 3e-4 - 2 * PAIR_TOL)
+    # the partner says unstable (1 + 6e-6), the sum with the trivial at 1 stable (1 - 3e-6)
     small = np.array([1e-7, 1e-7, 1e-9])
-    assert not refused([1.0 - 1e-6, 1.0 + 6e-6, 0.5], own_=small)
-    assert refused([1.0 - 9e-6, 1.0 + 6e-6, 0.5], own_=small)
-    assert refused([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5])
+    assert certify([1.0 - 1e-6, 1.0 + 6e-6, 0.5], own_=small).mode == "own"
+    fold = certify([1.0 - 9e-6, 1.0 + 6e-6, 0.5], own_=small)
+    assert fold.mode == "trace" and fold.decided and abs(fold.multipliers[1]) < 1.0
+    # at the fold itself: the partner within the pair's error of the circle
+    assert all(certify([1.0, 1.0 + s * 0.5 * block, 0.5]).decided is False for s in (-1, 1))
+    assert certify([1.0, 1.0 + 3 * block, 0.5]).decided
+    # the block estimate above the tolerance: only the partner from the sum, not tight (the
+    # caller's last resort), up to PAIR_TOL / 2
+    fold = certify(mu, rows_=rows * 100)
+    assert fold.mode == "trace" and not fold.tight and fold.error == 200 * block
+    assert fold.pair == (0, 1) and certify(mu).tight
+    assert unchanged(certify(mu, rows_=rows * PAIR_TOL / block))  # 2 block above PAIR_TOL
+    # refused
+    assert unchanged(certify([1.0, (1.0 + 1e-6) * np.exp(3e-4j), 0.5]))  # the sum complex
+    assert unchanged(certify([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5]))  # no partner near
 

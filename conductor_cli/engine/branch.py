@@ -16,9 +16,11 @@ Table columns (:attr:`Branch.data`, the contract the sweep runner and users rely
                               decided by rounding; read ``stability``)
     stability                 'stable', 'unstable', or 'boundary' at located bifurcations
                               (fold, torus, period doubling, branch point, Hopf), where a
-                              multiplier sits on the unit circle
+                              multiplier sits on the unit circle, and where the multipliers
+                              cannot decide (a fold pair within its error of the circle)
     floquet_max               largest non-trivial multiplier modulus
-    trivial_multiplier_error  |mu_trivial - 1|, a confidence measure
+    trivial_multiplier_error  |mu_trivial - 1|, a confidence measure (where the reduced method
+                              set it to 1 from a fold pair's sum: that pair's error)
     bifurcation               '' or fold, torus, period_doubling, branch_point, hopf
     frequency_hz              omega / (2*pi*time_scale) (kept here so that the CSV columns
                               stay in their order; the only unit-bearing column)
@@ -69,8 +71,10 @@ BRANCH_STATUSES = {str(k): v for k, v in BRANCH_STATUS_DESCRIPTIONS.items()}
 
 
 def stability_of(point: OrbitPoint) -> str:
-    """'boundary' at a located bifurcation, else 'stable'/'unstable' from the multipliers."""
-    if point.bifurcation:
+    """'boundary' at a located bifurcation or where the multipliers do not decide it (a fold
+    pair within its error of the unit circle), else 'stable'/'unstable' from them."""
+    if point.bifurcation or (point.floquet is not None
+                             and not point.floquet.stability_decided):
         return "boundary"
     return "stable" if point.floquet is not None and point.floquet.stable else "unstable"
 

@@ -212,10 +212,14 @@ class FloquetResult:
     trivial_index           index of the multiplier nearest to 1
     floquet_max             largest modulus among the non-trivial multipliers
     trivial_multiplier_error |mu_trivial - 1|
+    stability_decided       False where the method knows its multipliers too poorly to decide
+                            the stability (a fold pair within its error of the unit circle,
+                            reduced_floquet.py); ``stable`` is then the nearest guess
     """
 
     multipliers: np.ndarray
     trivial_index: int
+    stability_decided: bool = True
 
     @property
     def nontrivial(self) -> np.ndarray:

@@ -48,6 +48,7 @@ so M_k is one fixed dense transform plus products of width K: O(d^3 + H d^2 K) p
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -90,6 +91,11 @@ def _basis_product_harmonics(hb: HarmonicBalance, highest: int) -> np.ndarray:
     return np.moveaxis(harmonics_of_samples(np.moveaxis(outer, 0, -1), highest), -1, 0)
 
 
+#: the largest stack of every M_k and M_-k kept formed (EigenbasisHarmonics._full): 54 MB for
+#: the 410 states of a 200-mode Aster span with H = 5
+FULL_STACK_BYTES = 256 * 2**20
+
+
 @dataclass(frozen=True)
 class EigenbasisHarmonics:
     """The harmonics M_k = V^-1 J_k V (k = 1..2H) in factored form (module docstring):
@@ -110,6 +116,7 @@ class EigenbasisHarmonics:
     sd_left: np.ndarray | None = None  # (2d, N) L_sd, None without self-damping
     sd_coef: np.ndarray | None = None  # (2, N, 2H): harmonics of d(b w')/dw, d(b w')/dw'
     sd_right: np.ndarray | None = None  # (2, N, 2d): V_w, V_w'
+    conjugate_of: np.ndarray | None = None  # (2d,) column of V that is each one's conjugate
 
     @property
     def count(self) -> int:
@@ -118,13 +125,36 @@ class EigenbasisHarmonics:
     def matrix(self, i: int, negative: bool = False, rows=slice(None), cols=slice(None)
                ) -> np.ndarray:
         """M_k (``negative``: M_-k) for k = i + 1, optionally only some rows and columns."""
+        full = self._full
+        if full is not None:
+            return full[int(negative)][i][rows][:, cols]
         return self._stack(slice(i, i + 1), negative, rows, cols)[0]
 
     def matrices(self, rows=slice(None), cols=slice(None)) -> tuple[np.ndarray, np.ndarray]:
         """(M_k, M_-k) for every k = 1..2H at once, only ``rows`` and ``cols``: two stacks
         (2H, |rows|, |cols|), layer i equal to :meth:`matrix` (i)."""
+        full = self._full
+        if full is not None:
+            return tuple(m[:, rows][:, :, cols] for m in full)
         every = slice(None)
         return (self._stack(every, False, rows, cols), self._stack(every, True, rows, cols))
+
+    @cached_property
+    def _full(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Every M_k and M_-k formed once, (2H, 2d, 2d) each, when the two take at most
+        FULL_STACK_BYTES (the reduced method asks for rows and columns of them in every round
+        of its core), else None (formed from the factors at each request)."""
+        n = self.G_s.shape[0]
+        if 2 * self.count * n * n * 16 > FULL_STACK_BYTES:
+            return None
+        every = slice(None)
+        pos = self._stack(every, False, every, every)
+        if self.conjugate_of is None:
+            return pos, self._stack(every, True, every, every)
+        # the Jacobian is real, J_-k = conj(J_k), and conj(V) = V P (P the permutation
+        # ``conjugate_of``), so M_-k = P conj(M_k) P^T: half the products
+        pi = self.conjugate_of
+        return pos, np.conj(pos)[:, pi][:, :, pi]
 
     def _stack(self, harmonics: slice, negative: bool, rows, cols) -> np.ndarray:
         """M_k (``negative``: M_-k) for the harmonics k - 1 in ``harmonics``, rows and columns
@@ -141,6 +171,24 @@ class EigenbasisHarmonics:
                 c[0].T[:, :, None] * self.sd_right[0][:, cols][None]
                 + c[1].T[:, :, None] * self.sd_right[1][:, cols][None])
         return M
+
+
+def conjugate_columns(V: np.ndarray) -> np.ndarray | None:
+    """The permutation pi with conj(V[:, j]) == V[:, pi[j]] exactly (the eigenvectors of a
+    real matrix by numpy: a real column is its own, a complex pair adjacent), or None when
+    the columns are not so paired."""
+    n = V.shape[1]
+    pi = np.arange(n)
+    j = 0
+    while j < n:
+        if not np.any(V[:, j].imag):
+            j += 1
+        elif j + 1 < n and np.array_equal(V[:, j + 1], np.conj(V[:, j])):
+            pi[j], pi[j + 1] = j + 1, j
+            j += 2
+        else:
+            return None
+    return pi
 
 
 def eigenbasis_harmonics(hb: HarmonicBalance, C: np.ndarray, omega_s: float, V: np.ndarray,
@@ -188,6 +236,7 @@ def eigenbasis_harmonics(hb: HarmonicBalance, C: np.ndarray, omega_s: float, V: 
         left=np.stack(left, axis=1),
         right=np.stack(right),
         **sd,
+        conjugate_of=conjugate_columns(V),
     )
 
 

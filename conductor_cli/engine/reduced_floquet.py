@@ -110,6 +110,11 @@ class ReducedFloquetResult(FloquetResult):
     pair_error       0, or for a fold pair certified as a block (the trivial multiplier and
                      a nearly double partner: its trace and the stability it decides are
                      certified to the tolerance) the estimate of each of its two multipliers
+    fold_pair        how that pair was certified: '' (none), 'own' (each multiplier from its
+                     own estimate) or 'trace' (the trivial multiplier at exactly 1, the
+                     partner from the pair's sum; :func:`_fold_pair_certificate`)
+    stability_decided  (FloquetResult) False for a 'trace' pair whose partner lies within
+                     ``pair_error`` of the unit circle (at a fold)
     """
 
     core: np.ndarray | None = None
@@ -119,6 +124,15 @@ class ReducedFloquetResult(FloquetResult):
     paired: int = 0
     split: str = "plain"
     pair_error: float = 0.0
+    fold_pair: str = ""
+
+    @property
+    def trivial_multiplier_error(self) -> float:
+        """|mu_trivial - 1|; for a 'trace' fold pair (the trivial one set to 1) the pair's
+        error instead, what the trivial multiplier is known to."""
+        if self.fold_pair == "trace":
+            return self.pair_error
+        return super().trivial_multiplier_error
 
 
 def core_set(lam: np.ndarray, ratio: np.ndarray, estimate: np.ndarray, omega: float,
@@ -201,10 +215,35 @@ class CoreCoupling:
     ratio_other: np.ndarray
 
 
+def negligible_grid_harmonics(H: np.ndarray, G: np.ndarray, gap: np.ndarray,
+                               k_omega: np.ndarray, size_period: float,
+                               negligible: float) -> np.ndarray:
+    """Mask over the grid harmonics f (k_f omega = ``k_omega[f]``) whose terms in
+    :func:`core_coupling` are provably negligible. With b_f = max |H_-k| max |G_k| and g_f the
+    smallest |lambda_c - beta_j + i k omega| (``gap`` = lambda_c - beta_j), every product
+    G_k[j, c] H_-k[c, j] / gap at f is at most b_f / g_f, so f changes no second-order term
+    (sums of at most 2d of them) by more than 2d b_f / g_f and no ratio beyond
+    sqrt(b_f) / g_f; the core's effective matrix at f takes G_-k and H_k, the bound of -k.
+    So f is skipped when both it and -k have 2d b / g times T (``size_period`` = 2d T) below
+    ``negligible`` and sqrt(b) / g below 1e-8 (the grid's high harmonics are rounding noise,
+    and a half-wave symmetric orbit has no even ones). ``negligible = 0`` keeps all."""
+    steps = H.shape[0]
+    if negligible <= 0 or H.size == 0:
+        return np.zeros(steps, dtype=bool)
+    minus = (-np.arange(steps)) % steps
+    bound = np.abs(H).max(axis=(1, 2))[minus] * np.abs(G).max(axis=(1, 2))
+    gap_min = np.array([np.min(np.abs(gap + 1j * kw)) for kw in k_omega])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = ((gap_min > 0) & (bound * size_period / gap_min < negligible)
+                 & (np.sqrt(bound) / gap_min < 1e-8))
+    return small & small[minus]
+
+
 def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, omega: float,
-                  steps: int) -> CoreCoupling:
+                  steps: int, negligible: float = 1e-15) -> CoreCoupling:
     """The core's Floquet solutions over the Magnus grid and their second-order coupling with
-    the other exponents (module docstring)."""
+    the other exponents (module docstring); the grid harmonics that
+    :func:`negligible_grid_harmonics` proves negligible are skipped."""
     period = 2.0 * np.pi / omega
     K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
     Phi = core_propagators(lam, M, core, omega, steps)
@@ -219,6 +258,8 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
     k_of = np.rint(np.fft.fftfreq(steps, d=1.0 / steps)).astype(int)
     minus = (-np.arange(steps)) % steps
     lam_W = lam[W]
+    skip = negligible_grid_harmonics(H, G, lam_W[:, None] - beta[None, :], k_of * omega,
+                                     lam.size * period, negligible)
     shift_other = np.zeros(W.size, dtype=complex)
     ratio_other = np.zeros(W.size)
     effective = np.zeros((K.size, K.size), dtype=complex)
@@ -230,7 +271,7 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
     # same numbers, its weights the same to rounding).
     with np.errstate(divide="ignore", invalid="ignore"):
         for f, k in enumerate(k_of):
-            if 2 * abs(k) >= steps:  # the Nyquist harmonic has no partner
+            if 2 * abs(k) >= steps or skip[f]:  # the Nyquist harmonic has no partner
                 continue
             num = H[minus[f]] * G[f].T  # H_-k[c, j] G_k[j, c]  (W, j)
             gap = lam_W[:, None] - beta[None, :] + 1j * k * omega
@@ -311,7 +352,8 @@ class _Split:
     estimate_other: np.ndarray
     paired: np.ndarray  # mask over the others: resolved as a conjugate pair
     add: np.ndarray  # mask over all exponents: uncertified others, to join the core
-    pair_error: float = 0.0  # estimate of each multiplier of a fold pair certified as a block
+    fold: FoldPair | None = None  # the fold pair's certificate
+    loose: bool = False  # everything certified but a 'trace' fold pair that is not tight
 
 
 def _partners(lam: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -390,17 +432,21 @@ def _split(lam, M, terms: PairTerms, core, omega, steps, flow, ratio_tol, estima
     # own Floquet basis and the mixing together): large where two core multipliers are
     # nearly double (a fold), where the second order alone is not enough
     est_mixed = est_k[origin] * eigenvalue_condition(vectors)
-    est_mixed, pair_error = _fold_pair_certificate(mu_core, trivial, mix, est_k, est_mixed,
-                                                   estimate_tol)
+    fold = _fold_pair_certificate(mu_core, trivial, mix, est_k, est_mixed, estimate_tol)
+    est_mixed, mu_core = fold.estimates, fold.multipliers
     # a core multiplier left uncertified: the others that shift it most join the core (half
     # the core's size more per round)
     bad = (ratio_k[origin] >= ratio_tol) | ((est_mixed >= estimate_tol)
                                            & (np.abs(mu_core) > SMALL_MULTIPLIER))
+    pair = list(fold.pair)
+    loose = (fold.mode == "trace" and not fold.tight and not add.any()
+             and not np.delete(bad, pair).any()
+             and bool(np.all(ratio_k[origin[pair]] < ratio_tol)))
     if bad.any() and W.size:
         weight = cc.weight_core[np.unique(origin[bad])].sum(axis=0)
         count = min(W.size, max(2, K.size // 2))
         add[W[np.argsort(-weight, kind="stable")[:count]]] = True
-    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add, pair_error)
+    return _Split(mu_core, trivial, mu_other, est_mixed, est_w, paired, add, fold, loose)
 
 
 #: the largest core by default (at most half of the exponents)
@@ -427,53 +473,94 @@ def pair_mean_bound(mix: np.ndarray, pair, row_bounds: np.ndarray) -> float:
     return 0.5 * float(np.sum(row_bounds[used] * weight[used]))
 
 
-def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_tol):
-    """(estimates, pair_error): the fold pair (the trivial multiplier and the core multiplier
-    nearest it, if within FOLD_PAIR_NEAR) certified as a block, or the estimates unchanged
-    and pair_error 0.
+@dataclass(frozen=True)
+class FoldPair:
+    """What :func:`_fold_pair_certificate` made of the fold pair.
+
+    estimates    the core multipliers' estimates, the pair's replaced by its block estimate
+                 when certified
+    multipliers  the core multipliers; in the 'trace' mode the pair replaced by the trivial
+                 multiplier at exactly 1 and the partner from the pair's sum
+    error        what each multiplier of the pair is known to (0: no pair certified)
+    mode         '' (none certified), 'own' (each from its own estimate) or 'trace' (from
+                 the sum)
+    decided      the stability the pair decides is certain (False only in the 'trace' mode,
+                 with the partner within ``error`` of the unit circle: at a fold)
+    tight        the block estimate below the tolerance (a 'trace' pair may be certified
+                 with it up to PAIR_TOL / 2 when the core can grow no more)
+    pair         the core positions of the trivial multiplier and its partner
+    """
+
+    estimates: np.ndarray
+    multipliers: np.ndarray
+    error: float = 0.0
+    mode: str = ""
+    decided: bool = True
+    tight: bool = True
+    pair: tuple[int, ...] = ()
+
+
+def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_tol
+                           ) -> FoldPair:
+    """The fold pair (the trivial multiplier and the core multiplier nearest it, if within
+    FOLD_PAIR_NEAR) certified as a block, or the estimates and multipliers unchanged.
 
     The block estimate bounds the move of the pair's mean by the neglected part E of the
     core's effective matrix diag(beta) + E_eff (whose eigenvectors are ``mix``),
     :func:`pair_mean_bound` with the estimate of each row of E (``est_rows``, in the core's
-    Floquet basis). Certified when the block estimate is below ``estimate_tol`` and the
-    stability the pair decides is certain:
+    Floquet basis). With it below ``estimate_tol`` (``tight``; a 'trace' pair is also given
+    up to PAIR_TOL / 2, not tight, for the caller's last resort):
 
-    * each multiplier's own estimate ``est_mixed`` (the estimate times its eigenvalue
+    * 'own', the computed pair kept, when the stability it decides is certain from each
+      multiplier: its own estimate ``est_mixed`` (the estimate times its eigenvalue
       condition number, which grows like 1 / gap) at most PAIR_TOL and below half the gap
-      (first-order bounds: the two cannot meet);
-    * the two real to within their own estimates (a pair through 1 of a real monodromy is
-      real until it meets) and the trivial one within PAIR_TOL of 1;
-    * the partner and the partner the trace gives with the trivial multiplier at exactly 1,
-      mu_t + mu_p - 1, on the same side of the unit circle, each farther from it than the
-      own estimate plus the block estimate.
-
-    The pair's estimates are then the block estimate and pair_error the larger of the two own
-    estimates (what each multiplier of the pair is known to)."""
+      (first-order bounds: the two cannot meet); the two real to within their own
+      estimates (a pair through 1 of a real monodromy is real until it meets) and the
+      trivial one within PAIR_TOL of 1; the partner and the partner the trace gives with the
+      trivial multiplier at exactly 1, mu_t + mu_p - 1, on the same side of the unit circle,
+      each farther from it than the own estimate plus the block estimate. ``error`` is the
+      larger own estimate.
+    * else 'trace': the two are too close to be known one by one, their sum is not (the
+      mean of a cluster is well-conditioned however close its members). The trivial
+      multiplier is set to exactly 1 (the exact orbit's; the harmonic-balance orbit's
+      differs by its truncation, as every multiplier does) and the partner to
+      Re(mu_t + mu_p) - 1, real (the pair of a real monodromy with one member at 1 is), each
+      known to ``error`` = 2 x the block estimate. Needs the sum real to within that and the
+      pair within FOLD_PAIR_NEAR of 1. ``decided`` is False when the partner lies within
+      ``error`` of the unit circle (at the fold itself, where no method decides)."""
+    unchanged = FoldPair(est_mixed, mu_core)
     others = [k for k in range(mu_core.size) if k != trivial]
     if not others:
-        return est_mixed, 0.0
+        return unchanged
     partner = min(others, key=lambda k: abs(mu_core[k] - mu_core[trivial]))
     mu_t, mu_p = mu_core[trivial], mu_core[partner]
     gap = abs(mu_p - mu_t)
     if not gap < FOLD_PAIR_NEAR:
-        return est_mixed, 0.0
+        return unchanged
     pair = [trivial, partner]
     block = pair_mean_bound(mix, pair, est_rows)
+    if not (np.isfinite(block) and 2.0 * block <= PAIR_TOL):
+        return unchanged
+    tight = bool(block < estimate_tol)
+    estimates = est_mixed.copy()
+    estimates[pair] = block
     own = float(np.max(est_mixed[pair]))
     margin = own + block
     side = abs(mu_p) - 1.0
     side_trace = abs(mu_t + mu_p - 1.0) - 1.0
-    certain = (np.isfinite(block) and block < estimate_tol and np.isfinite(own)
-               and own <= PAIR_TOL
-               and own < 0.5 * gap
-               and abs(mu_t.imag) <= own and abs(mu_p.imag) <= own
-               and abs(mu_t - 1.0) <= PAIR_TOL
-               and side * side_trace > 0.0 and min(abs(side), abs(side_trace)) > margin)
-    if not certain:
-        return est_mixed, 0.0
-    out = est_mixed.copy()
-    out[pair] = block
-    return out, own
+    if (tight and np.isfinite(own) and own <= PAIR_TOL and own < 0.5 * gap
+            and abs(mu_t.imag) <= own and abs(mu_p.imag) <= own
+            and abs(mu_t - 1.0) <= PAIR_TOL
+            and side * side_trace > 0.0 and min(abs(side), abs(side_trace)) > margin):
+        return FoldPair(estimates, mu_core, own, "own", pair=(trivial, partner))
+    total = mu_t + mu_p
+    error = 2.0 * block
+    if not (abs(total.imag) <= error and abs(total.real - 2.0) < 2.0 * FOLD_PAIR_NEAR):
+        return unchanged
+    multipliers = mu_core.astype(complex)
+    multipliers[trivial], multipliers[partner] = 1.0, total.real - 1.0
+    decided = bool(abs(abs(total.real - 1.0) - 1.0) > error)
+    return FoldPair(estimates, multipliers, error, "trace", decided, tight, (trivial, partner))
 
 
 def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
@@ -556,7 +643,7 @@ def reduced_floquet(
                           MAX_CORE if max_core is None else max_core)
     if plain is not None:
         return plain
-    split = None
+    split = loose = None
     for _ in range(max_rounds if floquet_core else 0):
         if core.sum() > core_limit:
             split = None
@@ -565,16 +652,20 @@ def reduced_floquet(
                        estimate_tol)
         if not split.add.any():
             break
+        loose = split if split.loose else loose
         core = conjugate_closure(lam, core | split.add)
-    if split is None or split.add.any():
+    resolved = split is not None and not split.add.any()
+    if not resolved and loose is not None:
+        split, resolved = loose, True  # the core can grow no more: the fold pair looser
+    if not resolved:
         # not resolved: the averaged exponents, flagged (the caller takes another method)
         mu_core = np.exp(lam[core] * period)
         core_trivial = int(np.argmin(np.abs(mu_core - 1.0)))
         mu_other = np.exp(lam[~core] * period)
         converged, coupling, predicted, paired = False, np.inf, np.inf, 0
-        how, pair_error = "unresolved", 0.0
+        how, fold = "unresolved", FoldPair(np.zeros(0), np.zeros(0))
     else:
-        how, pair_error = "floquet_core", split.pair_error
+        how, fold = "floquet_core", split.fold
         mu_core, core_trivial, mu_other = split.mu_core, split.core_trivial, split.mu_other
         paired = int(split.paired.sum())
         big_k = np.abs(mu_core) > SMALL_MULTIPLIER
@@ -584,4 +675,5 @@ def reduced_floquet(
         predicted = float(np.max(split.estimate_other[big_w])) if big_w.any() else 0.0
     return _assembled(mu_core, core_trivial, mu_other, converged=bool(converged),
                       coupling_error=coupling, predicted_error=predicted, paired=paired,
-                      split=how, pair_error=pair_error)
+                      split=how, pair_error=fold.error, fold_pair=fold.mode,
+                      stability_decided=fold.decided)
