@@ -113,3 +113,43 @@ def test_span_maximum_of_a_window_matches_a_dense_grid(modes):
     assert span - dense < 1e-4 * dense  # measured 3e-7 (3, 5) and 2.3e-5 (25-27)
     # the mode numbers matter: the same coefficients on modes 1..n give another maximum
     assert abs(_span_maximum(Cw, H, model(range(1, len(modes) + 1))) - span) > 1e-3 * span
+
+
+@pytest.mark.parametrize("residual", [False, True])
+def test_span_maximum_by_newton_equals_the_nested_grids(residual, monkeypatch):
+    """The span maximum's refinement by Newton's method in (xi, theta)
+    (engine/problem.py, _newton_span_max) against the five further nested grids it replaces
+    (kept as its fallback): equal to 1e-13 relative on 20 random coefficient sets of a
+    window 25..29 with a damper at 0.02 (and its residual mode, through the Chebyshev
+    interpolant's derivatives). Newton is tried wherever the bracket holds no damper point
+    (measured: 20 of 20 sets without the residual mode, 13 with it, whose shapes peak at the
+    damper) and succeeds wherever tried."""
+    from conductor_cli.engine import problem
+
+    params = ModelParams.from_dict(dict(beam_modes=[25, 26, 27, 28, 29], lock_in_mode=27,
+                                        dampers=[{"xi_s": 0.02}], residual_modes=residual))
+    model = ConductorModel(params)
+    assert (getattr(model, "residual", None) is not None) == residual
+    H, rng = 5, np.random.default_rng(5)
+    scale = np.ones((model.N, 1))
+    scale[5:] = 0.01  # the residual mode's share is small (a real orbit's: below 1e-2)
+    sets = [scale * rng.normal(size=(model.N, 2 * H + 1)) / (1.0 + np.arange(2 * H + 1))
+            for _ in range(20)]
+    taken = []
+    newton = problem._newton_span_max
+
+    def counted(*args, **kw):
+        out = newton(*args, **kw)
+        taken.append(out is not None)
+        return out
+
+    monkeypatch.setattr(problem, "_newton_span_max", counted)
+    fast = np.array([problem._span_maximum(Cw, H, model) for Cw in sets])
+    assert len(taken) >= (10 if residual else 20) and all(taken)
+    tried = len(taken)
+    bracket = problem._bracket_shapes
+    monkeypatch.setattr(problem, "_bracket_shapes",
+                        lambda m, lo, hi: problem.BracketShapes(bracket(m, lo, hi).values))
+    grids = np.array([problem._span_maximum(Cw, H, model) for Cw in sets])
+    assert len(taken) == tried  # no derivatives: the nested grids only
+    assert np.max(np.abs(fast - grids) / grids) < 1e-13

@@ -528,43 +528,112 @@ def _span_maximum(Cw: np.ndarray, H: int, model) -> float:
 
 def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
                      model) -> float:
-    """Maximum over xi in [lo, hi] of the span displacement's time maximum, by six nested
-    33-point grids (vectorised; final bracket ~1e-10 of the span). Residual modes
-    (model/residual_modes.py) enter through their Chebyshev interpolant on 17 nodes over the
-    bracket (within 1e-9 of their largest value on the Aster 570 envelope, j = 27..190),
-    unless a damper point, where they have a kink, lies in it."""
+    """Maximum over xi in [lo, hi] of the span displacement's time maximum: a 33-point grid,
+    then Newton's method in (xi, theta) from its best point (:func:`_newton_span_max`), or,
+    where that does not apply (no derivatives of the shapes, Newton leaving the bracket, the
+    time maximum moving to another phase), five more nested 33-point grids (vectorised;
+    final bracket ~1e-10 of the span). Residual modes (model/residual_modes.py) enter
+    through their Chebyshev interpolant on 17 nodes over the bracket (within 1e-9 of their
+    largest value on the Aster 570 envelope, j = 27..190), unless a damper point, where they
+    have a kink, lies in it."""
     shapes = _bracket_shapes(model, lo, hi)
-    for _ in range(6):
+    for level in range(6):
         xi = np.linspace(lo, hi, 33)
-        vals = trig_max_abs(shapes(xi) @ Cw, H)
+        vals, phases = trig_max_abs(shapes.values(xi) @ Cw, H, return_phase=True)
         k = int(np.argmax(vals))
         best = max(best, float(vals[k]))
         h = xi[1] - xi[0]
         lo, hi = xi[k] - h, xi[k] + h
+        if level == 0 and shapes.derivatives is not None:
+            found = _newton_span_max(Cw, H, float(xi[k]), float(phases[k]), lo, hi, shapes)
+            if found is not None and found >= best * (1.0 - 1e-13):
+                return max(best, found)
     return best
+
+
+def _newton_span_max(Cw: np.ndarray, H: int, xi: float, theta: float, lo: float, hi: float,
+                     shapes: BracketShapes, iterations: int = 12) -> float | None:
+    """The local maximum of |w(xi, theta)| = |phi(xi)^T Cw e(theta)| near (xi, theta) by
+    Newton's method on its gradient (phi and its xi-derivatives from ``shapes``, e and its
+    theta-derivatives in closed form), then the time maximum at the xi found
+    (:func:`trig_max_abs`, a global search over theta), which is returned. None when an
+    iterate leaves [lo, hi] or is not a maximum (sign(w) times the Hessian not negative
+    definite), when the steps do not fall below 1e-13 within ``iterations``, or when the
+    global time maximum at the final xi exceeds the one Newton found by more than 1e-12 (the
+    time maximum has moved to another phase there: a kink the grids handle)."""
+    h = np.arange(1, H + 1)
+    for _ in range(iterations):
+        p0, p1, p2 = shapes.derivatives(xi)
+        c0, c1, c2 = p0 @ Cw, p1 @ Cw, p2 @ Cw
+        ch, sh = np.cos(h * theta), np.sin(h * theta)
+        e0, e1, e2 = (np.empty(2 * H + 1) for _ in range(3))
+        e0[0], e1[0], e2[0] = 1.0, 0.0, 0.0
+        e0[1::2], e0[2::2] = ch, sh
+        e1[1::2], e1[2::2] = -h * sh, h * ch
+        e2[1::2], e2[2::2] = -(h**2) * ch, -(h**2) * sh
+        sign = np.sign(c0 @ e0)
+        grad = np.array([c1 @ e0, c0 @ e1])
+        hess = np.array([[c2 @ e0, c1 @ e1], [c1 @ e1, c0 @ e2]])
+        if not (sign * hess[0, 0] < 0 and sign * hess[1, 1] < 0 and np.linalg.det(hess) > 0):
+            return None
+        step = np.linalg.solve(hess, grad)
+        xi, theta = xi - float(step[0]), theta - float(step[1])
+        if not lo <= xi <= hi:
+            return None
+        if abs(step[0]) <= 1e-13 and abs(step[1]) <= 1e-13:
+            local = abs(float(shapes.values(np.array([xi]))[0] @ Cw @ fourier_basis(H, [theta])[0]))
+            glob = float(trig_max_abs(shapes.values(np.array([xi])) @ Cw, H)[0])
+            return glob if glob <= local * (1.0 + 1e-12) else None
+    return None
 
 
 CHEBYSHEV_NODES = 17
 
 
-def _bracket_shapes(model, lo: float, hi: float):
-    """xi -> the basis functions at xi for xi in (about) [lo, hi] (see _refine_span_max)."""
+@dataclass(frozen=True)
+class BracketShapes:
+    """The basis functions near a bracket of the span (:func:`_bracket_shapes`): ``values``
+    xi -> (len(xi), N) and ``derivatives`` xi (a float) -> (phi, phi', phi'') at xi, each
+    (N,), or None where they are not available (a damper point's kink in the bracket)."""
+
+    values: Any
+    derivatives: Any = None
+
+
+def _bracket_shapes(model, lo: float, hi: float) -> BracketShapes:
+    """The basis functions at xi for xi in (about) [lo, hi] (see _refine_span_max)."""
     res = getattr(model, "residual", None)
     pad = (hi - lo) / 16.0
     a, b = lo - pad, hi + pad
-    if res is None or np.any((np.real(res.positions) >= a) & (np.real(res.positions) <= b)):
-        return model.basis_shapes
+    modes = np.asarray(model.mode_numbers) * np.pi
+
+    def sines(xi):
+        arg = modes * xi
+        return np.sin(arg), modes * np.cos(arg), -(modes**2) * np.sin(arg)
+
+    if res is None:
+        return BracketShapes(model.basis_shapes, sines)
+    if np.any((np.real(res.positions) >= a) & (np.real(res.positions) <= b)):
+        return BracketShapes(model.basis_shapes)
     from numpy.polynomial import chebyshev
 
     n = CHEBYSHEV_NODES
     t_nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
     values = res.shapes(0.5 * (a + b) + 0.5 * (b - a) * t_nodes)  # (n, r)
     coef = chebyshev.chebfit(t_nodes, values, n - 1)  # (n, r)
-    modes = np.asarray(model.mode_numbers) * np.pi
+    d1, d2 = chebyshev.chebder(coef, 1), chebyshev.chebder(coef, 2)
+    scale = 2.0 / (b - a)  # dt / dxi
 
     def shapes(xi):
         t = (2.0 * xi - (a + b)) / (b - a)
         return np.concatenate([np.sin(np.outer(xi, modes)), chebyshev.chebval(t, coef).T],
                               axis=1)
 
-    return shapes
+    def derivatives(xi):
+        t = (2.0 * xi - (a + b)) / (b - a)
+        s0, s1, s2 = sines(xi)
+        return (np.concatenate([s0, chebyshev.chebval(t, coef)]),
+                np.concatenate([s1, scale * chebyshev.chebval(t, d1)]),
+                np.concatenate([s2, scale**2 * chebyshev.chebval(t, d2)]))
+
+    return BracketShapes(shapes, derivatives)
