@@ -166,9 +166,12 @@ class HarmonicBalance:
         T = (J.reshape(self.n_samples, ns * ns).T @ self.G).reshape(ns, ns, K, K)
         n = ns * K
         A = np.zeros((n + 1, n + 2), dtype=np.result_type(T, f, omega))
-        block = -T.transpose(0, 2, 1, 3).reshape(n, n)
-        block += np.kron(np.eye(ns), omega * self.D)
-        A[:n, :n] = block
+        # the state-major block -T[a, b, k, l] at row a K + k, column b K + l, written in
+        # place (a view of A), then omega D on its diagonal blocks (= + kron(I, omega D))
+        block = A[:n, :n].reshape(ns, K, ns, K)
+        np.negative(T.transpose(0, 2, 1, 3), out=block)
+        diag = np.arange(ns)
+        block[diag, :, diag, :] += omega * self.D
         A[:n, n] = dCdtheta.ravel()
         A[:n, n + 1] = -(self.model.rhs_omega_s_derivative(X, omega_s) @ self.P.T).ravel()
         A[n, self.phase_index] = 1.0
