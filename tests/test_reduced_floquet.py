@@ -491,8 +491,9 @@ def test_fold_pair_certificate_from_the_own_estimates_or_from_the_pair_sum():
     def unchanged(fold, own_=own):
         return fold.mode == "" and fold.error == 0.0 and np.array_equal(fold.estimates, own_)
 
-    def trace(fold, partner):
-        return (fold.mode == "trace" and fold.error == 2 * block
+    def trace(fold, partner, deviation=0.0):
+        return (fold.mode == "trace" and abs(fold.deviation - deviation) < 1e-3 * deviation + 1e-18
+                and abs(fold.error - (2 * block + fold.deviation)) < 1e-18
                 and np.allclose(fold.estimates, [block, block, 1e-9], rtol=1e-12)
                 and fold.multipliers[0] == 1.0 and fold.multipliers[2] == 0.5
                 and abs(fold.multipliers[1] - partner) < 1e-15)
@@ -500,18 +501,27 @@ def test_fold_pair_certificate_from_the_own_estimates_or_from_the_pair_sum():
     # the own estimates too large or the stability not certain one by one: from the sum
     assert trace(certify([1.0, 1.0 + 8e-6, 0.5]), 1.0 + 8e-6)  # own above half the gap
     assert trace(certify(mu, own_=np.array([4e-8, 2 * PAIR_TOL, 1e-9])), 1.0 + 3e-4)
-    assert trace(certify([1.0 + 1e-4j, 1.0 + 3e-4 - 1e-4j, 0.5]), 1.0 + 3e-4)  # complex
-    assert trace(certify([1.0 - 2 * PAIR_TOL, 1.0 + 3e-4, 0.5]), 1.0 + 3e-4 - 2 * PAIR_TOL)
-    # the partner says unstable (1 + 6e-6), the sum with the trivial at 1 stable (1 - 3e-6)
+    # a complex pair 1 + 2e-6 +- 1e-6 i: its product (mu_t - 1)(mu_p - 1) = 5e-12 puts the
+    # trivial member 5e-12 / 4e-6 off 1, which the error carries
+    conj = [1.0 + 2e-6 + 1e-6j, 1.0 + 2e-6 - 1e-6j, 0.5]
+    assert trace(certify(conj), 1.0 + 4e-6, deviation=1.25e-6) and certify(conj).decided
+    # the trivial member 2e-6 off 1 (own estimates too large): the product says so
+    # (2e-6 x 3e-4 / 2.98e-4)
+    large = np.array([4e-8, 2 * PAIR_TOL, 1e-9])
+    assert trace(certify([1.0 - 2e-6, 1.0 + 3e-4, 0.5], own_=large), 1.0 + 3e-4 - 2e-6,
+                 deviation=2e-6 * 3e-4 / 2.98e-4)
+    # ... and 2 PAIR_TOL off 1: its error above PAIR_TOL, neither certificate
+    assert unchanged(certify([1.0 - 2 * PAIR_TOL, 1.0 + 3e-4, 0.5]))
+    # the partner says unstable (1 + 6e-6), the sum with the trivial at 1 stable (1 - 3e-6):
+    # not one by one, and the product puts the trivial member 1.8e-5 off 1: neither
     small = np.array([1e-7, 1e-7, 1e-9])
     assert certify([1.0 - 1e-6, 1.0 + 6e-6, 0.5], own_=small).mode == "own"
-    fold = certify([1.0 - 9e-6, 1.0 + 6e-6, 0.5], own_=small)
-    assert fold.mode == "trace" and fold.decided and abs(fold.multipliers[1]) < 1.0
+    assert unchanged(certify([1.0 - 9e-6, 1.0 + 6e-6, 0.5], own_=small), own_=small)
     # at the fold itself: the partner within the pair's error of the circle
     assert all(certify([1.0, 1.0 + s * 0.5 * block, 0.5]).decided is False for s in (-1, 1))
     assert certify([1.0, 1.0 + 3 * block, 0.5]).decided
     # the block estimate above the tolerance: only the partner from the sum, not tight (the
-    # caller's last resort), up to PAIR_TOL / 2
+    # caller's last resort), with its error up to PAIR_TOL
     fold = certify(mu, rows_=rows * 100)
     assert fold.mode == "trace" and not fold.tight and fold.error == 200 * block
     assert fold.pair == (0, 1) and certify(mu).tight
@@ -520,3 +530,29 @@ def test_fold_pair_certificate_from_the_own_estimates_or_from_the_pair_sum():
     assert unchanged(certify([1.0, (1.0 + 1e-6) * np.exp(3e-4j), 0.5]))  # the sum complex
     assert unchanged(certify([1.0, 1.0 - 2 * FOLD_PAIR_NEAR, 0.5]))  # no partner near
 
+
+
+def test_an_undecided_fold_pair_reads_boundary_with_its_trivial_deviation():
+    """A result whose fold pair does not decide the stability makes the branch row's
+    stability 'boundary' (not the 'stable'/'unstable' guess), also off a located
+    bifurcation; a 'trace' pair reports as trivial_multiplier_error how far its product puts
+    the trivial member off 1 (the member itself is reported at 1), an 'own' pair |mu_t - 1|."""
+    from dataclasses import replace
+
+    from conductor_cli.engine.branch import stability_of
+    from conductor_cli.engine.problem import Observables, OrbitPoint
+
+    undecided = ReducedFloquetResult(multipliers=np.array([1.0, 1.0 - 1e-9, 0.5]),
+                                     trivial_index=0, stability_decided=False,
+                                     fold_pair="trace", pair_error=2e-7,
+                                     trivial_deviation=3e-8)
+    assert undecided.stable and undecided.trivial_multiplier_error == 3e-8
+    own = replace(undecided, multipliers=np.array([1.0 - 4e-7, 0.99, 0.5]),
+                  stability_decided=True, fold_pair="own", trivial_deviation=0.0)
+    assert abs(own.trivial_multiplier_error - 4e-7) < 1e-15
+    obs = Observables(omega=1.0, period=2 * np.pi, amplitude=1.0, displacement_max=1.0,
+                      damper_amplitudes=(0.1,), amplitude_phase=0.0, amplitude_sign=1.0)
+    point = OrbitPoint(z=np.zeros(3), omega_s=1.0, floquet=undecided, observables=obs)
+    assert stability_of(point) == "boundary"
+    assert stability_of(replace(point, floquet=own)) == "stable"
+    assert stability_of(replace(point, floquet=own, bifurcation="fold")) == "boundary"

@@ -20,7 +20,8 @@ Table columns (:attr:`Branch.data`, the contract the sweep runner and users rely
                               cannot decide (a fold pair within its error of the circle)
     floquet_max               largest non-trivial multiplier modulus
     trivial_multiplier_error  |mu_trivial - 1|, a confidence measure (where the reduced method
-                              set it to 1 from a fold pair's sum: that pair's error)
+                              set it to 1 from a fold pair's sum: how far the pair's
+                              product puts it off 1)
     bifurcation               '' or fold, torus, period_doubling, branch_point, hopf
     frequency_hz              omega / (2*pi*time_scale) (kept here so that the CSV columns
                               stay in their order; the only unit-bearing column)

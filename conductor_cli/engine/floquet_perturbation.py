@@ -150,11 +150,15 @@ class EigenbasisHarmonics:
         every = slice(None)
         pos = self._stack(every, False, every, every)
         if self.conjugate_of is None:
-            return pos, self._stack(every, True, every, every)
-        # the Jacobian is real, J_-k = conj(J_k), and conj(V) = V P (P the permutation
-        # ``conjugate_of``), so M_-k = P conj(M_k) P^T: half the products
-        pi = self.conjugate_of
-        return pos, np.conj(pos)[:, pi][:, :, pi]
+            neg = self._stack(every, True, every, every)
+        else:
+            # the Jacobian is real, J_-k = conj(J_k), and conj(V) = V P (P the permutation
+            # ``conjugate_of``), so M_-k = P conj(M_k) P^T: half the products
+            pi = self.conjugate_of
+            neg = np.conj(pos)[:, pi][:, :, pi]
+        for m in (pos, neg):  # matrix() and matrices() hand out views of these
+            m.setflags(write=False)
+        return pos, neg
 
     def _stack(self, harmonics: slice, negative: bool, rows, cols) -> np.ndarray:
         """M_k (``negative``: M_-k) for the harmonics k - 1 in ``harmonics``, rows and columns

@@ -169,6 +169,7 @@ class HarmonicBalance:
         # the state-major block -T[a, b, k, l] at row a K + k, column b K + l, written in
         # place (a view of A), then omega D on its diagonal blocks (= + kron(I, omega D))
         block = A[:n, :n].reshape(ns, K, ns, K)
+        assert block.base is A  # splitting the axes of a slice is a view, never a copy
         np.negative(T.transpose(0, 2, 1, 3), out=block)
         diag = np.arange(ns)
         block[diag, :, diag, :] += omega * self.D

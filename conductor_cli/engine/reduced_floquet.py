@@ -115,6 +115,8 @@ class ReducedFloquetResult(FloquetResult):
                      partner from the pair's sum; :func:`_fold_pair_certificate`)
     stability_decided  (FloquetResult) False for a 'trace' pair whose partner lies within
                      ``pair_error`` of the unit circle (at a fold)
+    trivial_deviation  for a 'trace' pair, how far its product puts the trivial member off 1
+                     (the ``trivial_multiplier_error`` reported)
     """
 
     core: np.ndarray | None = None
@@ -125,13 +127,14 @@ class ReducedFloquetResult(FloquetResult):
     split: str = "plain"
     pair_error: float = 0.0
     fold_pair: str = ""
+    trivial_deviation: float = 0.0
 
     @property
     def trivial_multiplier_error(self) -> float:
-        """|mu_trivial - 1|; for a 'trace' fold pair (the trivial one set to 1) the pair's
-        error instead, what the trivial multiplier is known to."""
+        """|mu_trivial - 1|; for a 'trace' fold pair (the trivial one reported at 1) how far
+        the pair's product puts it off 1 (``trivial_deviation``)."""
         if self.fold_pair == "trace":
-            return self.pair_error
+            return self.trivial_deviation
         return super().trivial_multiplier_error
 
 
@@ -487,8 +490,9 @@ class FoldPair:
     decided      the stability the pair decides is certain (False only in the 'trace' mode,
                  with the partner within ``error`` of the unit circle: at a fold)
     tight        the block estimate below the tolerance (a 'trace' pair may be certified
-                 with it up to PAIR_TOL / 2 when the core can grow no more)
+                 with it above, its error at most PAIR_TOL, when the core can grow no more)
     pair         the core positions of the trivial multiplier and its partner
+    deviation    ('trace') how far the trivial member lies off 1, from the pair's product
     """
 
     estimates: np.ndarray
@@ -498,6 +502,7 @@ class FoldPair:
     decided: bool = True
     tight: bool = True
     pair: tuple[int, ...] = ()
+    deviation: float = 0.0
 
 
 def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_tol
@@ -509,7 +514,7 @@ def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_
     core's effective matrix diag(beta) + E_eff (whose eigenvectors are ``mix``),
     :func:`pair_mean_bound` with the estimate of each row of E (``est_rows``, in the core's
     Floquet basis). With it below ``estimate_tol`` (``tight``; a 'trace' pair is also given
-    up to PAIR_TOL / 2, not tight, for the caller's last resort):
+    with its error at most PAIR_TOL, not tight, for the caller's last resort):
 
     * 'own', the computed pair kept, when the stability it decides is certain from each
       multiplier: its own estimate ``est_mixed`` (the estimate times its eigenvalue
@@ -524,10 +529,14 @@ def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_
       mean of a cluster is well-conditioned however close its members). The trivial
       multiplier is set to exactly 1 (the exact orbit's; the harmonic-balance orbit's
       differs by its truncation, as every multiplier does) and the partner to
-      Re(mu_t + mu_p) - 1, real (the pair of a real monodromy with one member at 1 is), each
-      known to ``error`` = 2 x the block estimate. Needs the sum real to within that and the
-      pair within FOLD_PAIR_NEAR of 1. ``decided`` is False when the partner lies within
-      ``error`` of the unit circle (at the fold itself, where no method decides)."""
+      Re(mu_t + mu_p) - 1, real (the pair of a real monodromy with one member at 1 is). The
+      product (mu_t - 1)(mu_p - 1), symmetric like the sum, says how far the trivial member
+      lies off 1: ``deviation`` = |product| / |sigma|, sigma = Re(mu_t + mu_p) - 2 (the
+      harmonic-balance orbit's trivial multiplier is off 1 by its truncation, about 1e-6 on
+      the Aster 200-mode orbits, and the partner from the sum by as much). Each is known to
+      ``error`` = 2 x the block estimate + ``deviation``, which must be at most PAIR_TOL;
+      the sum real to within twice the block estimate and sigma within 2 FOLD_PAIR_NEAR.
+      ``decided`` is False when the partner lies within ``error`` of the unit circle."""
     unchanged = FoldPair(est_mixed, mu_core)
     others = [k for k in range(mu_core.size) if k != trivial]
     if not others:
@@ -554,13 +563,21 @@ def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_
             and side * side_trace > 0.0 and min(abs(side), abs(side_trace)) > margin):
         return FoldPair(estimates, mu_core, own, "own", pair=(trivial, partner))
     total = mu_t + mu_p
-    error = 2.0 * block
-    if not (abs(total.imag) <= error and abs(total.real - 2.0) < 2.0 * FOLD_PAIR_NEAR):
+    sigma = total.real - 2.0  # (mu_t - 1) + (mu_p - 1)
+    # (mu_t - 1)(mu_p - 1), as well-conditioned as the sum: 0 when one member is exactly 1;
+    # else the trivial member lies about |that| / |sigma| off 1 (the harmonic-balance orbit's
+    # own trivial multiplier, off 1 by its truncation), and so does the partner from the sum
+    product = abs((mu_t - 1.0) * (mu_p - 1.0))
+    deviation = product / abs(sigma) if sigma != 0.0 else (0.0 if product == 0.0 else np.inf)
+    error = 2.0 * block + deviation
+    if not (error <= PAIR_TOL and abs(total.imag) <= 2.0 * block
+            and abs(sigma) < 2.0 * FOLD_PAIR_NEAR):
         return unchanged
     multipliers = mu_core.astype(complex)
     multipliers[trivial], multipliers[partner] = 1.0, total.real - 1.0
     decided = bool(abs(abs(total.real - 1.0) - 1.0) > error)
-    return FoldPair(estimates, multipliers, error, "trace", decided, tight, (trivial, partner))
+    return FoldPair(estimates, multipliers, error, "trace", decided, tight, (trivial, partner),
+                    deviation)
 
 
 def eigenvalue_condition(vectors: np.ndarray) -> np.ndarray:
@@ -676,4 +693,4 @@ def reduced_floquet(
     return _assembled(mu_core, core_trivial, mu_other, converged=bool(converged),
                       coupling_error=coupling, predicted_error=predicted, paired=paired,
                       split=how, pair_error=fold.error, fold_pair=fold.mode,
-                      stability_decided=fold.decided)
+                      stability_decided=fold.decided, trivial_deviation=fold.deviation)
