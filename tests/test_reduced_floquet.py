@@ -80,11 +80,11 @@ def test_eigenbasis_harmonics_are_those_of_the_dense_jacobian(stack, monkeypatch
     # every harmonic at once (the time parts of the Floquet core), rows and columns selected
     rows, cols = np.array([0, 3, 5, 7]), np.array([1, 2, 6])
     stacks = M.matrices(rows, cols)
-    for negative, stack in zip((False, True), stacks, strict=True):
-        assert stack.shape == (M.count, rows.size, cols.size)
+    for negative, layers in zip((False, True), stacks, strict=True):
+        assert layers.shape == (M.count, rows.size, cols.size)
         for i in range(M.count):
             ref = V_inv @ (np.conj(Jk[:, :, i]) if negative else Jk[:, :, i]) @ V
-            assert np.max(np.abs(stack[i] - ref[np.ix_(rows, cols)])) < 1e-12 * scale
+            assert np.max(np.abs(layers[i] - ref[np.ix_(rows, cols)])) < 1e-12 * scale
 
 
 def test_conjugate_columns_pair_the_eigenvectors_of_a_real_matrix_only():

@@ -254,8 +254,17 @@ def _negligible_harmonic(pos: np.ndarray, neg: np.ndarray, diff: np.ndarray, k: 
         return False
     bound = float(np.max(np.abs(pos)) * np.max(np.abs(neg)))
     gap_min = min(float(np.min(np.abs(diff + 1j * k))), float(np.min(np.abs(diff - 1j * k))))
-    return bool(gap_min > 0 and bound * size_period / gap_min < negligible
-                and np.sqrt(bound) / gap_min < 1e-8)
+    return bool(negligible_terms(bound, gap_min, size_period, negligible))
+
+
+def negligible_terms(bound, gap_min, size_period: float, negligible: float):
+    """True (elementwise) where terms of size at most ``bound`` over denominators of at least
+    ``gap_min`` change no sum by more than ``negligible`` (``size_period`` = 2d T: at most
+    2d of them, in |mu| / |mu|) and no convergence ratio beyond 1e-8."""
+    bound, gap_min = np.asarray(bound), np.asarray(gap_min)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return ((gap_min > 0) & (bound * size_period / gap_min < negligible)
+                & (np.sqrt(bound) / gap_min < 1e-8))
 
 
 def _harmonics_kept(M: EigenbasisHarmonics, omega: float, diff: np.ndarray,

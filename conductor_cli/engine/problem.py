@@ -581,8 +581,9 @@ def _newton_span_max(Cw: np.ndarray, H: int, xi: float, theta: float, lo: float,
         if not lo <= xi <= hi:
             return None
         if abs(step[0]) <= 1e-13 and abs(step[1]) <= 1e-13:
-            local = abs(float(shapes.values(np.array([xi]))[0] @ Cw @ fourier_basis(H, [theta])[0]))
-            glob = float(trig_max_abs(shapes.values(np.array([xi])) @ Cw, H)[0])
+            row = shapes.values(np.array([xi])) @ Cw  # (1, K): w(xi, .) in theta
+            local = abs(float(row[0] @ fourier_basis(H, [theta])[0]))
+            glob = float(trig_max_abs(row, H)[0])
             return glob if glob <= local * (1.0 + 1e-12) else None
     return None
 

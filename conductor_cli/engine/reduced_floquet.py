@@ -81,6 +81,7 @@ from conductor_cli.engine.floquet_perturbation import (
     EigenbasisHarmonics,
     PairTerms,
     eigenbasis_harmonics,
+    negligible_terms,
     pair_terms,
 )
 from conductor_cli.engine.harmonic_balance import HarmonicBalance
@@ -227,8 +228,9 @@ def negligible_grid_harmonics(H: np.ndarray, G: np.ndarray, gap: np.ndarray,
     G_k[j, c] H_-k[c, j] / gap at f is at most b_f / g_f, so f changes no second-order term
     (sums of at most 2d of them) by more than 2d b_f / g_f and no ratio beyond
     sqrt(b_f) / g_f; the core's effective matrix at f takes G_-k and H_k, the bound of -k.
-    So f is skipped when both it and -k have 2d b / g times T (``size_period`` = 2d T) below
-    ``negligible`` and sqrt(b) / g below 1e-8 (the grid's high harmonics are rounding noise,
+    So f is skipped when both it and -k pass ``floquet_perturbation.negligible_terms`` (the
+    test of the plain second order's harmonics: 2d b / g times T below ``negligible``,
+    sqrt(b) / g below 1e-8; the grid's high harmonics are rounding noise,
     and a half-wave symmetric orbit has no even ones). ``negligible = 0`` keeps all."""
     steps = H.shape[0]
     if negligible <= 0 or H.size == 0:
@@ -236,9 +238,7 @@ def negligible_grid_harmonics(H: np.ndarray, G: np.ndarray, gap: np.ndarray,
     minus = (-np.arange(steps)) % steps
     bound = np.abs(H).max(axis=(1, 2))[minus] * np.abs(G).max(axis=(1, 2))
     gap_min = np.array([np.min(np.abs(gap + 1j * kw)) for kw in k_omega])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        small = ((gap_min > 0) & (bound * size_period / gap_min < negligible)
-                 & (np.sqrt(bound) / gap_min < 1e-8))
+    small = negligible_terms(bound, gap_min, size_period, negligible)
     return small & small[minus]
 
 
@@ -527,8 +527,7 @@ def _fold_pair_certificate(mu_core, trivial, mix, est_rows, est_mixed, estimate_
       larger own estimate.
     * else 'trace': the two are too close to be known one by one, their sum is not (the
       mean of a cluster is well-conditioned however close its members). The trivial
-      multiplier is set to exactly 1 (the exact orbit's; the harmonic-balance orbit's
-      differs by its truncation, as every multiplier does) and the partner to
+      multiplier is set to exactly 1 (the exact orbit's) and the partner to
       Re(mu_t + mu_p) - 1, real (the pair of a real monodromy with one member at 1 is). The
       product (mu_t - 1)(mu_p - 1), symmetric like the sum, says how far the trivial member
       lies off 1: ``deviation`` = |product| / |sigma|, sigma = Re(mu_t + mu_p) - 2 (the
