@@ -104,7 +104,14 @@ def test_every_lock_in_branch_is_stable_beyond_its_located_fold(studies):
             assert not df.loc[1 : folds[0] - 1, "stable"].any(), f"{name}={value}"
 
 
-def test_stability_agrees_with_time_integration(studies):
+#: (study, index of its sweep point): one stability test per lock-in branch, so that the
+#: test processes share the integrations
+BRANCHES = [(name, i) for name in STUDIES
+            for i in range(len(load_study(CONFIGS / f"{name}.yaml").points))]
+
+
+@pytest.mark.parametrize(("name", "index"), BRANCHES)
+def test_stability_agrees_with_time_integration(studies, name, index):
     """From an orbit perturbed by 1e-4, the amplitude error shrinks on a stable orbit and grows
     on an unstable one (Floquet multipliers vs DOP853 integration).
 
@@ -116,42 +123,39 @@ def test_stability_agrees_with_time_integration(studies):
     from conductor_cli.engine.harmonic_balance import trig_max_abs
     from conductor_cli.model.equations import ConductorModel
 
-    cases = [(name, value, lock) for name, results in studies.items()
-             for value, lock, _ in results]
-    for name, value, lock in cases:
-        model = ConductorModel(_params_of(name, value))
-        j = model.lock_in_index
-        regular = [p for p in lock.points if p.regular
-                   and p.observables.amplitude > 0]
-        stable = [p for p in regular if p.floquet.stable and p.floquet.floquet_max < 0.99]
-        unstable = [p for p in regular if p.floquet.floquet_max > 1.01]
-        for p, expect_stable in ((stable[len(stable) // 2], True), (unstable[-1], False)):
-            mu = p.floquet.floquet_max
-            periods = int(np.ceil(abs(np.log(1000.0) / np.log(mu)))) + 8
-            x0 = p.states([0.0])[:, 0]
-            x0 = x0 * (1.0 + 1e-4 * np.random.default_rng(0).normal(size=x0.size))
-            T = p.period
-            n_s = 1000
-            sol = solve_ivp(lambda _t, x, ws=p.omega_s, m=model: m.rhs(x, ws), (0, periods * T),
-                            x0, method="DOP853", rtol=1e-11, atol=1e-14,
-                            t_eval=np.linspace(0, periods * T, n_s * periods + 1))
-            # per-period amplitude error of w_j and of the wake variable q (an unstable complex
-            # pair is the wake's own oscillation: it shows in q first); maxima refined by a
-            # parabola through the three samples around each (error ~1e-7 at 1000 samples)
-            C = p.coefficients
-            H = (C.shape[1] - 1) // 2
-            errs = []
-            for comp in (j, model.iq):
-                x_c = _period_maxima(np.abs(sol.y[comp]).reshape(-1)[:-1].reshape(periods, n_s))
-                ref = float(trig_max_abs(C[comp], H))
-                errs.append(np.abs(x_c - ref) / ref)
-            err = np.max(errs, axis=0)
-            err_first = err[2:7].max()  # after the fast transients
-            err_last = err[-5:].max()
-            if expect_stable:
-                assert err_last < 0.1 * err_first, f"{name}={value}: stable orbit at {p.omega_s}"
-            else:
-                assert err_last > 10 * err_first, f"{name}={value}: unstable at {p.omega_s}"
+    value, lock, _ = studies[name][index]
+    model = ConductorModel(_params_of(name, value))
+    j = model.lock_in_index
+    regular = [p for p in lock.points if p.regular and p.observables.amplitude > 0]
+    stable = [p for p in regular if p.floquet.stable and p.floquet.floquet_max < 0.99]
+    unstable = [p for p in regular if p.floquet.floquet_max > 1.01]
+    for p, expect_stable in ((stable[len(stable) // 2], True), (unstable[-1], False)):
+        mu = p.floquet.floquet_max
+        periods = int(np.ceil(abs(np.log(1000.0) / np.log(mu)))) + 8
+        x0 = p.states([0.0])[:, 0]
+        x0 = x0 * (1.0 + 1e-4 * np.random.default_rng(0).normal(size=x0.size))
+        T = p.period
+        n_s = 1000
+        sol = solve_ivp(lambda _t, x, ws=p.omega_s, m=model: m.rhs(x, ws), (0, periods * T),
+                        x0, method="DOP853", rtol=1e-11, atol=1e-14,
+                        t_eval=np.linspace(0, periods * T, n_s * periods + 1))
+        # per-period amplitude error of w_j and of the wake variable q (an unstable complex
+        # pair is the wake's own oscillation: it shows in q first); maxima refined by a
+        # parabola through the three samples around each (error ~1e-7 at 1000 samples)
+        C = p.coefficients
+        H = (C.shape[1] - 1) // 2
+        errs = []
+        for comp in (j, model.iq):
+            x_c = _period_maxima(np.abs(sol.y[comp]).reshape(-1)[:-1].reshape(periods, n_s))
+            ref = float(trig_max_abs(C[comp], H))
+            errs.append(np.abs(x_c - ref) / ref)
+        err = np.max(errs, axis=0)
+        err_first = err[2:7].max()  # after the fast transients
+        err_last = err[-5:].max()
+        if expect_stable:
+            assert err_last < 0.1 * err_first, f"{name}={value}: stable orbit at {p.omega_s}"
+        else:
+            assert err_last > 10 * err_first, f"{name}={value}: unstable at {p.omega_s}"
 
 
 def _period_maxima(rows: np.ndarray) -> np.ndarray:

@@ -112,6 +112,7 @@ def steady_390():
     return first, again
 
 
+@pytest.mark.xdist_group("steady_390")  # the module fixture computed once
 def test_steady_state_converges_to_the_stored_limit_cycle(steady_390):
     first, _ = steady_390
     assert first.status == "converged", first.reason
@@ -126,6 +127,7 @@ def test_steady_state_converges_to_the_stored_limit_cycle(steady_390):
     assert cyc["amplitude"].iloc[-1] == first.amplitude
 
 
+@pytest.mark.xdist_group("steady_390")  # the module fixture computed once
 def test_steady_state_reproduces_itself_on_restart(steady_390):
     first, again = steady_390
     assert again.status == "converged", again.reason
@@ -136,6 +138,7 @@ def test_steady_state_reproduces_itself_on_restart(steady_390):
     assert np.all(np.abs(again.final_state - first.final_state) <= 1e-4 * scale + 1e-9)
 
 
+@pytest.mark.xdist_group("steady_390")  # the module fixture computed once
 def test_steady_trajectory_period_matches_fft_peak_and_amplitude(steady_390):
     _, again = steady_390
     tr = again.trajectory

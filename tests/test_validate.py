@@ -17,6 +17,7 @@ def quick_checks():
     return validation.run_validation(quick=True)
 
 
+@pytest.mark.xdist_group("quick_checks")  # one process computes the module fixture
 def test_validate_quick_passes_and_writes_its_files(tmp_path, quick_checks, monkeypatch):
     calls = []
 
@@ -42,6 +43,7 @@ def test_validate_quick_passes_and_writes_its_files(tmp_path, quick_checks, monk
     assert all(c.passed for c in quick_checks)
 
 
+@pytest.mark.xdist_group("quick_checks")
 def test_validate_exits_1_when_a_check_fails(tmp_path, quick_checks, monkeypatch):
     # the real Jacobian check with an impossible limit fails; the others are the real ones
     failing = validation.check_jacobian(tol=1e-30)
