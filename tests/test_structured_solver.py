@@ -108,6 +108,15 @@ def test_linear_solver_setting():
     assert resolve_linear_solver("auto", 1) == "dense"
     assert resolve_linear_solver("auto", 100) == "structured"
     assert resolve_linear_solver("dense", 100) == "dense"
+    # 'auto' by the factorisations' flops: the paper's one damper mass at H = 10 from 6
+    # modes, as before; a four-mass Stockbridge model at H = 5 (the envelope's windows) from
+    # 13, where the capacitance (Ns + 2nK + (2n + 2)K + 2 = 224 wide) stops costing more
+    # than the dense LU
+    paper = [N for N in range(1, 30) if resolve_linear_solver("auto", N, 1, 21, 44)
+             == "structured"]
+    sdm = [N for N in range(1, 30) if resolve_linear_solver("auto", N, 4, 11, 24)
+           == "structured"]
+    assert paper == list(range(6, 30)) and sdm == list(range(13, 30))
     with pytest.raises(ParameterError, match="linear_solver: must be one of auto, dense"):
         SolverSettings(linear_solver="sparse")
 

@@ -36,12 +36,36 @@ from conductor_cli.engine.structured_jacobian import (
 STRUCTURED_MIN_MODES = 6  # auto: structured from this many beam modes (bench/run.py solver)
 
 
-def resolve_linear_solver(setting: str, beam_modes: int) -> str:
-    """'dense' or 'structured' for the solver setting and the number of beam modes."""
+def dense_factor_flops(beam_modes: int, damper_masses: int, K: int) -> float:
+    """(2/3) n^3: the LU of the dense bordered system, n = (2N + 2n + 2) K + 2 unknowns."""
+    return (2.0 / 3.0) * ((2 * beam_modes + 2 * damper_masses + 2) * K + 2) ** 3
+
+
+def structured_factor_flops(beam_modes: int, damper_masses: int, K: int,
+                            n_samples: int) -> float:
+    """The structured factorisation's leading flops (module docstring), r the capacitance
+    width Ns + 2nK + (2n + 2)K + 2: (2/3) r^3 for its LU, 2 r^2 (2NK) to form it from
+    A0^-1 L, 2 N (2K)^2 r for A0^-1 L and 2 N (2K)^3 for the block inverses."""
+    r = n_samples + 2 * damper_masses * K + (2 * damper_masses + 2) * K + 2
+    b = 2 * K
+    return ((2.0 / 3.0) * r**3 + 2.0 * r * r * beam_modes * b
+            + 2.0 * beam_modes * b * b * r + 2.0 * beam_modes * b**3)
+
+
+def resolve_linear_solver(setting: str, beam_modes: int, damper_masses: int = 1,
+                          K: int = 21, n_samples: int = 44) -> str:
+    """'dense' or 'structured' for the solver setting and the model's size. 'auto' is
+    structured from STRUCTURED_MIN_MODES beam modes where its factorisation takes fewer
+    flops than the dense LU (:func:`structured_factor_flops`, :func:`dense_factor_flops`):
+    each damper mass widens the capacitance by 4K, so with the four masses of a
+    Stockbridge damper's modal model the dense LU stays cheaper up to about 12 modes at
+    H = 5 (measured, docs/performance.md Sec. 8j)."""
     if setting not in LINEAR_SOLVERS:
         raise ValueError(f"linear solver {setting!r} not in {LINEAR_SOLVERS}")
     if setting == "auto":
-        return "structured" if beam_modes >= STRUCTURED_MIN_MODES else "dense"
+        cheaper = (structured_factor_flops(beam_modes, damper_masses, K, n_samples)
+                   < dense_factor_flops(beam_modes, damper_masses, K))
+        return "structured" if beam_modes >= STRUCTURED_MIN_MODES and cheaper else "dense"
     return setting
 
 

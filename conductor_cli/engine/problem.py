@@ -165,11 +165,13 @@ class DenseLU:
         return None if f is None else LUFactors(f[0], f[1], float(f[2]))
 
 
-def linear_solver_for(setting: str, model: ConductorModel) -> DenseLU | StructuredSchur:
-    """The solver of ``settings.linear_solver`` ('auto': dense below
-    linear_solver.STRUCTURED_MIN_MODES beam modes, so small models are solved as before).
+def linear_solver_for(setting: str, hb: HarmonicBalance) -> DenseLU | StructuredSchur:
+    """The solver of ``settings.linear_solver`` for the harmonic balance ``hb`` ('auto':
+    dense below linear_solver.STRUCTURED_MIN_MODES beam modes, so small models are solved as
+    before, and wherever the dense LU takes fewer flops: :func:`resolve_linear_solver`).
     Both contain the self-damping term (model/self_damping_term.py)."""
-    if resolve_linear_solver(setting, model.N) == "structured":
+    m = hb.model
+    if resolve_linear_solver(setting, m.N, m.n, hb.K, hb.n_samples) == "structured":
         return StructuredSchur()
     return DenseLU()
 
@@ -237,10 +239,10 @@ class PeriodicOrbitProblem:
         self.settings = self.settings or SolverSettings()
         if self.axis is not None and self.linear_solver is None:
             self.linear_solver = DenseLU()  # the axis's Jacobian is dense
-        if self.linear_solver is None:
-            self.linear_solver = linear_solver_for(self.settings.linear_solver, self.model)
-        self.stability = stability_method_for(self.settings.stability, self.model)
         self.hb = HarmonicBalance(self.model, self.settings.harmonics, self.settings.n_samples)
+        if self.linear_solver is None:
+            self.linear_solver = linear_solver_for(self.settings.linear_solver, self.hb)
+        self.stability = stability_method_for(self.settings.stability, self.model)
         ns, K = self.hb.n_states, self.hb.K
         ref = self.omega_ref or 2.0 * np.pi
         w_state = np.ones(ns)

@@ -89,8 +89,10 @@ class StructuredJacobian:
 
 
 def _sample_operator(hb: HarmonicBalance, g: np.ndarray) -> np.ndarray:
-    """T[g] = P diag(g) E for time series g (..., Ns): shape (..., K, K)."""
-    return np.einsum("ks,...s,sl->...kl", hb.P, g, hb.E, optimize=True)
+    """T[g] = P diag(g) E for time series g (..., Ns): shape (..., K, K). As (P g) E, one
+    (batched) matrix product: np.einsum with a path spent 0.1 ms per call finding it
+    (docs/performance.md Sec. 8j)."""
+    return (hb.P * g[..., None, :]) @ hb.E
 
 
 def _samples(hb: HarmonicBalance, C: np.ndarray):
@@ -135,7 +137,7 @@ def _modal_blocks(hb, w, omega, omega_s, shift, self_damping=None):
     return blocks
 
 
-def _low_rank(hb, w, kr, omega, shift):
+def _low_rank(hb, w, T_kr, omega, shift):
     """U, W of the rank-(Ns + 2nK) modal-modal correction (module docstring)."""
     m, p = hb.model, hb.model.params
     N, n, K, Ns = m.N, m.n, hb.K, hb.n_samples
@@ -147,7 +149,6 @@ def _low_rank(hb, w, kr, omega, shift):
     a = 0.5 * p.lambda_ * ks[:, None] * w  # (N, Ns)
     U[:, K:, :Ns] = hb.P[None, :, :] * a[:, None, :]
     W[:, :K, :Ns] = ((ks[:, None] * w)[:, :, None] * hb.E[None, :, :]).transpose(0, 2, 1)
-    T_kr = _sample_operator(hb, kr)  # (n, K, K)
     eye = np.eye(K)
     for q in range(n):
         spring = slice(Ns + q * K, Ns + (q + 1) * K)
@@ -168,7 +169,7 @@ def _rest_layout(hb):
             "omega": (2 * n + 2) * K, "omega_s": (2 * n + 2) * K + 1}
 
 
-def _modal_rest(hb, C, kr, omega_s):
+def _modal_rest(hb, C, T_kr, omega_s):
     """Modal rows, rest columns (N, 2K, mc): damper and wake forces on the modes, d/d omega
     (D C, with M_ww on the velocity rows) and d/d omega_s."""
     m, p = hb.model, hb.model.params
@@ -176,7 +177,6 @@ def _modal_rest(hb, C, kr, omega_s):
     o = _rest_layout(hb)
     f_L, df_L = m.lift(omega_s)
     out = np.zeros((N, 2 * K, o["omega_s"] + 1))
-    T_kr = _sample_operator(hb, kr)
     eye = np.eye(K)
     for q in range(n):
         S_q = m.S[q][:, None, None]
@@ -193,13 +193,12 @@ def _modal_rest(hb, C, kr, omega_s):
     return out
 
 
-def _rest_modal(hb, kr, omega_s):
+def _rest_modal(hb, T_kr, omega_s):
     """Rest rows (damper, wake, phase; no bordering row), modal columns (mr, N, 2K)."""
     m, p = hb.model, hb.model.params
     N, n, K = m.N, m.n, hb.K
     o = _rest_layout(hb)
     out = np.zeros((o["omega"] + 1, N, 2 * K))
-    T_kr = _sample_operator(hb, kr)
     eye = np.eye(K)
     for q in range(n):
         rows = slice(o["vd"] + q * K, o["vd"] + (q + 1) * K)
@@ -211,7 +210,7 @@ def _rest_modal(hb, kr, omega_s):
     return out
 
 
-def _rest_rest(hb, C, q, qd, kr, omega, omega_s, shift):
+def _rest_rest(hb, C, q, qd, T_kr, omega, omega_s, shift):
     """Rest rows (no bordering row), rest columns (mr, mc)."""
     m, p = hb.model, hb.model.params
     n, K = m.n, hb.K
@@ -219,7 +218,6 @@ def _rest_rest(hb, C, q, qd, kr, omega, omega_s, shift):
     dtype = np.result_type(float, shift)
     out = np.zeros((o["omega"] + 1, o["omega_s"] + 1), dtype=dtype)
     eye = np.eye(K)
-    T_kr = _sample_operator(hb, kr)
     Cv, Cvd = C[m.iv], C[m.ivd]
     for q_ in range(n):
         v = slice(o["v"] + q_ * K, o["v"] + (q_ + 1) * K)
@@ -264,15 +262,16 @@ def structured_jacobian(
     C, omega = hb.split(z)
     m = hb.model
     w, _, q, qd, kr = _samples(hb, C)
-    U, W = _low_rank(hb, w, kr, omega, shift)
+    T_kr = _sample_operator(hb, kr)  # (n, K, K): the dampers' spring stiffness operators
+    U, W = _low_rank(hb, w, T_kr, omega, shift)
     modal, rest = _index_maps(hb)
     return StructuredJacobian(
         blocks=_modal_blocks(hb, w, omega, omega_s, shift, _self_damping_blocks(hb, C)),
         low_left=U,
         low_right=W,
-        modal_rest=_modal_rest(hb, C, kr, omega_s),
-        rest_modal=_rest_modal(hb, kr, omega_s),
-        rest_rest=_rest_rest(hb, C, q, qd, kr, omega, omega_s, shift),
+        modal_rest=_modal_rest(hb, C, T_kr, omega_s),
+        rest_modal=_rest_modal(hb, T_kr, omega_s),
+        rest_rest=_rest_rest(hb, C, q, qd, T_kr, omega, omega_s, shift),
         modal_index=modal,
         rest_index=rest,
         mass_left=m.S,
