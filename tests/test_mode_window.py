@@ -153,3 +153,71 @@ def test_span_maximum_by_newton_equals_the_nested_grids(residual, monkeypatch):
     grids = np.array([problem._span_maximum(Cw, H, model) for Cw in sets])
     assert len(taken) == tried  # no derivatives: the nested grids only
     assert np.max(np.abs(fast - grids) / grids) < 1e-13
+
+
+def test_sampled_fraction_bounds_the_sampled_maximum():
+    """sampled_fraction(H) <= (sampled maximum) / (maximum) of |f| for trigonometric
+    polynomials of degree H: random ones (true maximum by a 20000-phase grid refined by
+    trig_max_abs) and the near-worst case cos(H (theta - pi / n)), whose maxima lie
+    midway between two samples; and the bound is not loose by more than a factor 2 there."""
+    from conductor_cli.engine.harmonic_balance import (
+        fourier_basis,
+        sampled_fraction,
+        trig_grid,
+        trig_max_abs,
+        trig_sampled_max_abs,
+    )
+
+    rng = np.random.default_rng(3)
+    for H in (1, 3, 5, 10):
+        frac = sampled_fraction(H)
+        c = rng.normal(size=(200, 2 * H + 1))
+        fine = np.abs(c @ fourier_basis(H, np.linspace(0, 2 * np.pi, 20000)).T).max(axis=1)
+        true = np.maximum(trig_max_abs(c, H), fine)
+        assert np.all(trig_sampled_max_abs(c, H) >= frac * true)
+    for H in (1, 4, 5, 8):  # H divides the n of these: every maximum midway between samples
+        frac, n = sampled_fraction(H), trig_grid(H)
+        assert n % H == 0
+        worst = fourier_basis(H, [np.pi / n]) * 0.0
+        worst[0, 2 * H - 1] = np.cos(H * np.pi / n)  # cos(H theta - H pi / n) expanded
+        worst[0, 2 * H] = np.sin(H * np.pi / n)
+        ratio = trig_sampled_max_abs(worst, H)[0] / trig_max_abs(worst[0], H)
+        assert frac <= ratio and 1.0 - ratio > 0.5 * (1.0 - frac)
+
+
+def test_span_maximum_refines_only_candidates_and_equals_the_full_refinement(monkeypatch):
+    """The span maximum refines the time maximum only at grid points whose sampled one is
+    within sampled_fraction of the largest: the same value and grid point as refining all
+    401 (30 random coefficient sets of a 3-mode window with residual modes), with few
+    candidates."""
+    from conductor_cli.engine import harmonic_balance, problem
+
+    params = ModelParams.from_dict(dict(beam_modes=[60, 61, 62], lock_in_mode=60,
+                                        dampers=[{"xi_s": 0.01}], residual_modes=True))
+    model = ConductorModel(params)
+    H, rng = 5, np.random.default_rng(11)
+    scale = np.ones((model.N, 1))
+    scale[3:] = 0.01
+    sets = [scale * rng.normal(size=(model.N, 2 * H + 1)) / (1.0 + np.arange(2 * H + 1))
+            for _ in range(30)]
+    real = problem.trig_max_abs
+    first = []  # rows of each set's first time-maximum refinement (the grid's candidates)
+
+    def counted(c, *args, **kw):
+        first.append(np.atleast_2d(c).shape[0])
+        return real(c, *args, **kw)
+
+    def span_max(Cw):
+        first.clear()
+        out = problem._span_maximum(Cw, H, model)
+        return out, first[0]
+
+    monkeypatch.setattr(problem, "trig_max_abs", counted)
+    pruned = [span_max(Cw) for Cw in sets]
+    monkeypatch.setattr(problem, "sampled_fraction", lambda H: -np.inf)  # every point
+    full = [span_max(Cw) for Cw in sets]
+    xi, _ = model.span_grid
+    assert [v for v, _ in pruned] == [v for v, _ in full]
+    assert all(n == len(xi) for _, n in full)
+    assert max(n for _, n in pruned) < 40
+    assert harmonic_balance.sampled_fraction(H) > 0.98

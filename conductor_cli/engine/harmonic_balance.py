@@ -19,6 +19,7 @@ pure cosine. Derivation and the Jacobian: docs/continuation.md.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,38 @@ def projection_matrix(harmonics: int, n_samples: int) -> np.ndarray:
     return P
 
 
+def trig_grid(harmonics: int, grid: int = 0) -> int:
+    """The number of phases on which :func:`trig_max_abs` samples: ``grid`` or
+    max(64, 16 H)."""
+    return grid or max(64, 16 * harmonics)
+
+
+@functools.lru_cache(maxsize=64)
+def _sample_basis(harmonics: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(theta_k = 2 pi k / n, the Fourier basis at them (n, K)), read-only."""
+    theta = 2.0 * np.pi * np.arange(n) / n
+    E = fourier_basis(harmonics, theta)
+    theta.flags.writeable = False
+    E.flags.writeable = False
+    return theta, E
+
+
+def trig_sampled_max_abs(coeffs: np.ndarray, harmonics: int, grid: int = 0) -> np.ndarray:
+    """max over the sample phases of :func:`trig_max_abs` of |sum_k c_k phi_k(theta)|, per
+    coefficient row (m, K) -> (m,): within the factor :func:`sampled_fraction` below the
+    true maximum."""
+    _, E = _sample_basis(harmonics, trig_grid(harmonics, grid))
+    return np.max(np.abs(np.atleast_2d(coeffs) @ E.T), axis=1)
+
+
+def sampled_fraction(harmonics: int, grid: int = 0) -> float:
+    """1 - (H pi / n)^2 / 2: a lower bound of (sampled maximum) / (maximum) of |f| for a
+    trigonometric polynomial f of degree H sampled at n equispaced phases. The maximum M
+    lies within pi / n of a sample, and |f''| <= H^2 M (Bernstein's inequality), so the
+    sample there is at least M - (pi / n)^2 H^2 M / 2."""
+    return 1.0 - 0.5 * (harmonics * np.pi / trig_grid(harmonics, grid)) ** 2
+
+
 def trig_max_abs(
     coeffs: np.ndarray, harmonics: int, grid: int = 0, return_phase: bool = False
 ) -> np.ndarray:
@@ -67,9 +100,8 @@ def trig_max_abs(
     """
     c = np.atleast_2d(coeffs)
     K = 2 * harmonics + 1
-    n = grid or max(64, 16 * harmonics)
-    theta = 2.0 * np.pi * np.arange(n) / n
-    E = fourier_basis(harmonics, theta)
+    n = trig_grid(harmonics, grid)
+    theta, E = _sample_basis(harmonics, n)
     vals = c @ E.T  # (m, n)
     idx = np.argmax(np.abs(vals), axis=1)
     th = theta[idx]

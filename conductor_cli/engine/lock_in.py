@@ -22,6 +22,7 @@ or so on either side cover it. All quantities are nondimensional (omega_s = 2 pi
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -85,6 +86,31 @@ def lock_in_starts(
 SEED_FORCING = (1.0, 3.0, 10.0, 30.0)
 
 
+@functools.lru_cache(maxsize=8)
+def _wake_harmonic_balance(harmonics: int):
+    """The wake equation's harmonic balance with ``harmonics`` harmonics (one per process:
+    its matrices depend on H alone and are only read)."""
+    from conductor_cli.model.wake_power import WakeHarmonicBalance
+
+    whb = WakeHarmonicBalance(harmonics)
+    for a in (whb.theta, whb.E, whb.Ed, whb.Edd, whb.P, whb.cos1):
+        a.flags.writeable = False
+    return whb
+
+
+@functools.lru_cache(maxsize=1024)
+def _wake_branch_start(harmonics: int, G: float, C_L0: float, B: float):
+    """The start of :func:`wake_power.response_at_tuning`'s branch for these coefficients
+    and forcing B, computed once per process: every job's backbone ladder asks for the same
+    forcings (its Newton from the free limit cycle costs more than the steps in nu that
+    follow). Its coefficients are read-only; the continuation copies them."""
+    from conductor_cli.model.wake_power import BRANCH_START_PHASE
+
+    resp = _wake_harmonic_balance(harmonics).solve_at_phase(BRANCH_START_PHASE, G, C_L0, B)
+    resp.coefficients.flags.writeable = False
+    return resp
+
+
 def _locked_wake(problem, nu: float, amplitude: float, guess=None):
     """The locked periodic response of the wake equation to the lock-in mode's motion
     w_j = A sin(theta) at tuning nu = omega_s / omega (module wake_power; None when it does
@@ -92,18 +118,16 @@ def _locked_wake(problem, nu: float, amplitude: float, guess=None):
     From ``guess`` (a response at the same A and a nearby tuning) it is continued in nu in
     steps of at most 0.005, else from the branch start (``response_at_tuning``). Returns
     (the response, its harmonic-balance object)."""
-    from conductor_cli.model.wake_power import (
-        WakeCoefficients,
-        WakeHarmonicBalance,
-        response_at_tuning,
-    )
+    from conductor_cli.model.wake_power import WakeCoefficients, response_at_tuning
 
     p = problem.model.params
-    whb = WakeHarmonicBalance(max(problem.hb.harmonics, 5))
+    H = max(problem.hb.harmonics, 5)
+    whb = _wake_harmonic_balance(H)
     # the reduced form takes B = F_D eta: with eta = 1, F_D = F A is the forcing itself
     coeffs = WakeCoefficients(C_L0=p.C_L0, G=p.G, F_D=p.F * amplitude)
     if guess is None:
-        resp = response_at_tuning(1.0, nu, coeffs, whb)
+        start = _wake_branch_start(H, float(p.G), float(p.C_L0), float(coeffs.F_D))
+        resp = response_at_tuning(1.0, nu, coeffs, whb, start=start)
     else:
         resp = guess
         steps = max(1, int(abs(nu - guess.nu) / 0.005) + 1)

@@ -30,7 +30,13 @@ import numpy as np
 from scipy.linalg import lu_solve
 
 from conductor_cli.engine.floquet import FloquetResult, floquet_from_monodromy, magnus_monodromy
-from conductor_cli.engine.harmonic_balance import HarmonicBalance, fourier_basis, trig_max_abs
+from conductor_cli.engine.harmonic_balance import (
+    HarmonicBalance,
+    fourier_basis,
+    sampled_fraction,
+    trig_max_abs,
+    trig_sampled_max_abs,
+)
 from conductor_cli.engine.hill_floquet import hill_floquet
 from conductor_cli.engine.linear_solver import (
     StructuredSchur,
@@ -520,12 +526,22 @@ def _span_maximum(Cw: np.ndarray, H: int, model) -> float:
     residual modes' shapes): a 401-point grid in xi, refined around its maximum by
     :func:`_refine_span_max`."""
     xi, shapes = model.span_grid
-    vals = trig_max_abs(shapes @ Cw, H)
-    k = int(np.argmax(vals))
-    disp = float(vals[k])
+    k, disp, _ = _largest_time_maximum(shapes @ Cw, H)
     if 0 < k < len(xi) - 1:
         disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, model)
     return disp
+
+
+def _largest_time_maximum(rows: np.ndarray, H: int) -> tuple[int, float, float]:
+    """(k, max over theta of |rows[k] e(theta)|, its phase) for the row k with the largest
+    time maximum (:func:`trig_max_abs`). Refined only at the rows whose sampled time maximum
+    is at least the largest one times :func:`sampled_fraction`: the others' maxima are
+    below that (on the span's 401-point grid a few rows instead of all)."""
+    sampled = trig_sampled_max_abs(rows, H)
+    candidates = np.flatnonzero(sampled >= sampled_fraction(H) * sampled.max())
+    vals, phases = trig_max_abs(rows[candidates], H, return_phase=True)
+    best = int(np.argmax(vals))
+    return int(candidates[best]), float(vals[best]), float(phases[best])
 
 
 def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
@@ -541,13 +557,12 @@ def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
     shapes = _bracket_shapes(model, lo, hi)
     for level in range(6):
         xi = np.linspace(lo, hi, 33)
-        vals, phases = trig_max_abs(shapes.values(xi) @ Cw, H, return_phase=True)
-        k = int(np.argmax(vals))
-        best = max(best, float(vals[k]))
+        k, value, phase = _largest_time_maximum(shapes.values(xi) @ Cw, H)
+        best = max(best, value)
         h = xi[1] - xi[0]
         lo, hi = xi[k] - h, xi[k] + h
         if level == 0 and shapes.derivatives is not None:
-            found = _newton_span_max(Cw, H, float(xi[k]), float(phases[k]), lo, hi, shapes)
+            found = _newton_span_max(Cw, H, float(xi[k]), phase, lo, hi, shapes)
             if found is not None and found >= best * (1.0 - 1e-13):
                 return max(best, found)
     return best

@@ -269,11 +269,19 @@ def best_tuned_response(eta, coeffs, air_density, strouhal, hb: WakeHarmonicBala
     return best
 
 
-def response_at_tuning(eta, nu, coeffs, hb: WakeHarmonicBalance) -> WakeResponse:
+#: the phase of q's first harmonic at which :func:`response_at_tuning` starts its branch
+BRANCH_START_PHASE = 0.5 * np.pi - 0.02
+
+
+def response_at_tuning(eta, nu, coeffs, hb: WakeHarmonicBalance,
+                       start: WakeResponse | None = None) -> WakeResponse:
     """The locked response at a fixed tuning nu (e.g. nu = 1, shedding = vibration
-    frequency), continued in nu from the branch start at phase pi/2."""
+    frequency), continued in nu from the branch start at phase BRANCH_START_PHASE (``start``:
+    that response when already computed, ``hb.solve_at_phase(BRANCH_START_PHASE, G, C_L0,
+    F_D eta)``)."""
     B = coeffs.F_D * eta
-    resp = hb.solve_at_phase(0.5 * np.pi - 0.02, coeffs.G, coeffs.C_L0, B)
+    resp = start if start is not None else hb.solve_at_phase(BRANCH_START_PHASE, coeffs.G,
+                                                             coeffs.C_L0, B)
     steps = max(2, int(abs(nu - resp.nu) / 0.005) + 1)
     for target in np.linspace(resp.nu, nu, steps)[1:]:
         resp = hb.solve_at_nu(target, coeffs.G, coeffs.C_L0, B, resp)
