@@ -13,6 +13,7 @@ from conductor_cli.model.params import ModelParams
 from conductor_cli.model.physical import Conductor, lift_group
 from conductor_cli.model.wake_calibration import fit_wake_coefficients
 from conductor_cli.model.wake_power import (
+    WakeBranch,
     WakeCoefficients,
     WakeHarmonicBalance,
     lock_in_reduced_power,
@@ -53,6 +54,39 @@ def test_harmonic_balance_solves_the_models_own_wake_equation():
     # the Galerkin condition of the harmonic balance: equal up to harmonics above H
     np.testing.assert_allclose(hb.P @ qdd_model, hb.P @ qdd_hb, rtol=0,
                                atol=1e-9 * np.abs(qdd_hb).max())
+
+
+def test_wake_branch_on_its_grid_equals_the_continuation_to_each_tuning():
+    """WakeBranch (the backbone ladders' wake responses, kept per process) against
+    response_at_tuning's own continuation to each tuning: the same responses to 1e-12 at
+    forcings of the Aster 570 envelope's ladder (B = 0.3 ... 36.5) and tunings on both sides
+    of the branch start; each response depends on the tuning alone, not on which were asked
+    before (the same bits in reverse order); a tuning beyond a point where the path stops
+    converging gives an unconverged response, as the continuation does."""
+    hb = WakeHarmonicBalance(5)
+    G, C_L0 = 0.005365, 0.3
+    nus = [0.93, 0.9445, 0.99, 0.999996, 1.0, 1.02, 1.11]
+    for B in (-0.3, -3.3, -36.5):
+        coeffs = WakeCoefficients(C_L0=C_L0, G=G, F_D=B)
+        forward, backward = WakeBranch(hb, G, C_L0, B), WakeBranch(hb, G, C_L0, B)
+        fwd = [forward.at(nu) for nu in nus]
+        bwd = [backward.at(nu) for nu in reversed(nus)][::-1]
+        for nu, a, b in zip(nus, fwd, bwd, strict=True):
+            ref = response_at_tuning(1.0, nu, coeffs, hb)
+            assert a.converged == b.converged == ref.converged
+            assert np.array_equal(a.coefficients, b.coefficients) and a.nu == b.nu == nu
+            if ref.converged:
+                scale = np.abs(ref.coefficients).max()
+                assert np.abs(a.coefficients - ref.coefficients).max() < 1e-12 * scale
+    # a strongly nonlinear wake (G = 3) at a weak forcing: no locked response at nu = 1.5
+    # (the path stops); at G = 1 the start's own Newton fails and the steps from it converge
+    for G, nu, converged in ((3.0, 1.5, False), (1.0, 0.8, True)):
+        branch = WakeBranch(hb, G, C_L0, -0.05)
+        ref = response_at_tuning(1.0, nu, WakeCoefficients(C_L0=C_L0, G=G, F_D=-0.05), hb)
+        assert branch.at(nu).converged == ref.converged == converged
+        assert branch.start.converged == (G == 3.0)
+        if converged:
+            assert np.abs(branch.at(nu).coefficients - ref.coefficients).max() < 1e-12
 
 
 @pytest.mark.parametrize("nu", [1.0, 1.08])

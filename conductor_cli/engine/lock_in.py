@@ -99,16 +99,14 @@ def _wake_harmonic_balance(harmonics: int):
 
 
 @functools.lru_cache(maxsize=1024)
-def _wake_branch_start(harmonics: int, G: float, C_L0: float, B: float):
-    """The start of :func:`wake_power.response_at_tuning`'s branch for these coefficients
-    and forcing B, computed once per process: every job's backbone ladder asks for the same
-    forcings (its Newton from the free limit cycle costs more than the steps in nu that
-    follow). Its coefficients are read-only; the continuation copies them."""
-    from conductor_cli.model.wake_power import BRANCH_START_PHASE
+def _wake_branch(harmonics: int, G: float, C_L0: float, B: float):
+    """The wake's locked-response branch of forcing B on its fixed tuning grid
+    (:class:`wake_power.WakeBranch`), one per process: every job's backbone ladder asks for
+    the same forcings at nearby tunings, and its responses depend on the key alone (so a
+    job's result does not depend on the jobs before it in the process)."""
+    from conductor_cli.model.wake_power import WakeBranch
 
-    resp = _wake_harmonic_balance(harmonics).solve_at_phase(BRANCH_START_PHASE, G, C_L0, B)
-    resp.coefficients.flags.writeable = False
-    return resp
+    return WakeBranch(_wake_harmonic_balance(harmonics), G, C_L0, B)
 
 
 def _locked_wake(problem, nu: float, amplitude: float, guess=None):
@@ -116,9 +114,9 @@ def _locked_wake(problem, nu: float, amplitude: float, guess=None):
     w_j = A sin(theta) at tuning nu = omega_s / omega (module wake_power; None when it does
     not converge): q'' - nu G (C_L0^2 - 3 q^2) q' + nu^2 q = nu F A cos(theta) (d/dtheta).
     From ``guess`` (a response at the same A and a nearby tuning) it is continued in nu in
-    steps of at most 0.005, else from the branch start (``response_at_tuning``). Returns
-    (the response, its harmonic-balance object)."""
-    from conductor_cli.model.wake_power import WakeCoefficients, response_at_tuning
+    steps of at most 0.005, else taken from the forcing's branch on its fixed tuning grid
+    (:func:`_wake_branch`). Returns (the response, its harmonic-balance object)."""
+    from conductor_cli.model.wake_power import WakeCoefficients
 
     p = problem.model.params
     H = max(problem.hb.harmonics, 5)
@@ -126,8 +124,7 @@ def _locked_wake(problem, nu: float, amplitude: float, guess=None):
     # the reduced form takes B = F_D eta: with eta = 1, F_D = F A is the forcing itself
     coeffs = WakeCoefficients(C_L0=p.C_L0, G=p.G, F_D=p.F * amplitude)
     if guess is None:
-        start = _wake_branch_start(H, float(p.G), float(p.C_L0), float(coeffs.F_D))
-        resp = response_at_tuning(1.0, nu, coeffs, whb, start=start)
+        resp = _wake_branch(H, float(p.G), float(p.C_L0), float(coeffs.F_D)).at(nu)
     else:
         resp = guess
         steps = max(1, int(abs(nu - guess.nu) / 0.005) + 1)

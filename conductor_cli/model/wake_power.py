@@ -273,20 +273,68 @@ def best_tuned_response(eta, coeffs, air_density, strouhal, hb: WakeHarmonicBala
 BRANCH_START_PHASE = 0.5 * np.pi - 0.02
 
 
-def response_at_tuning(eta, nu, coeffs, hb: WakeHarmonicBalance,
-                       start: WakeResponse | None = None) -> WakeResponse:
+def response_at_tuning(eta, nu, coeffs, hb: WakeHarmonicBalance) -> WakeResponse:
     """The locked response at a fixed tuning nu (e.g. nu = 1, shedding = vibration
-    frequency), continued in nu from the branch start at phase BRANCH_START_PHASE (``start``:
-    that response when already computed, ``hb.solve_at_phase(BRANCH_START_PHASE, G, C_L0,
-    F_D eta)``)."""
+    frequency), continued in nu from the branch start at phase BRANCH_START_PHASE."""
     B = coeffs.F_D * eta
-    resp = start if start is not None else hb.solve_at_phase(BRANCH_START_PHASE, coeffs.G,
-                                                             coeffs.C_L0, B)
-    steps = max(2, int(abs(nu - resp.nu) / 0.005) + 1)
+    resp = hb.solve_at_phase(BRANCH_START_PHASE, coeffs.G, coeffs.C_L0, B)
+    steps = max(2, int(abs(nu - resp.nu) / NU_STEP) + 1)
     for target in np.linspace(resp.nu, nu, steps)[1:]:
         resp = hb.solve_at_nu(target, coeffs.G, coeffs.C_L0, B, resp)
         if not resp.converged:
             break
+    return resp
+
+
+#: the tuning step of the continuation in nu of :func:`response_at_tuning` and WakeBranch
+NU_STEP = 0.005
+
+
+class WakeBranch:
+    """The locked responses of one forcing B on the fixed tuning grid nu_k = nu_0 + k NU_STEP
+    (k of either sign), nu_0 the tuning of the branch start at phase BRANCH_START_PHASE:
+    each grid response is continued (Newton, :meth:`WakeHarmonicBalance.solve_at_nu`) from
+    its neighbour towards nu_0 and kept, so that they depend on (H, G, C_L0, B) alone and a
+    response at any tuning costs one step from the grid point before it. As in
+    :func:`response_at_tuning`, the steps start from the branch start even where its own
+    Newton did not converge, and the path ends at the first grid response after it that does
+    not converge: tunings beyond give that response."""
+
+    def __init__(self, hb: WakeHarmonicBalance, G: float, C_L0: float, B: float):
+        self.hb, self.G, self.C_L0, self.B = hb, G, C_L0, B
+        self.start = _read_only(hb.solve_at_phase(BRANCH_START_PHASE, G, C_L0, B))
+        self._grid = {0: self.start}  # k -> response at nu_0 + k NU_STEP
+
+    def _grid_response(self, k: int) -> WakeResponse:
+        step = 1 if k > 0 else -1
+        last = 0
+        while last != k and (last + step) in self._grid:
+            last += step
+        resp = self._grid[last]
+        while last != k and (resp.converged or last == 0):  # (from the start in any case)
+            last += step
+            resp = _read_only(self.hb.solve_at_nu(self.start.nu + last * NU_STEP, self.G,
+                                                  self.C_L0, self.B, resp))
+            self._grid[last] = resp
+        return resp
+
+    def at(self, nu: float) -> WakeResponse:
+        """The locked response at tuning ``nu``: from the grid response nearest to it on the
+        side of nu_0 (within NU_STEP), one Newton solve; unconverged when the path ended
+        before it."""
+        offset = (nu - self.start.nu) / NU_STEP
+        k = int(math.floor(offset)) if offset >= 0 else int(math.ceil(offset))
+        resp = self._grid_response(k)
+        if resp.converged and nu == self.start.nu + k * NU_STEP:
+            return resp
+        if not resp.converged and k != 0:
+            return resp
+        return self.hb.solve_at_nu(nu, self.G, self.C_L0, self.B, resp)
+
+
+def _read_only(resp: WakeResponse) -> WakeResponse:
+    """``resp`` with its coefficients read-only (kept responses are shared)."""
+    resp.coefficients.flags.writeable = False
     return resp
 
 
