@@ -77,7 +77,8 @@ class SolverSettings:
                      point density where the branch bends (plots, brackets of special points)
     linear_solver    'dense' (LU of the whole system), 'structured' (block diagonal per beam
                      mode + low rank, Schur complement: cost linear in the number of modes) or
-                     'auto' (structured from linear_solver.STRUCTURED_MIN_MODES modes)
+                     'auto' (structured from linear_solver.STRUCTURED_MIN_MODES modes where
+                     its factorisation takes fewer flops: resolve_linear_solver)
     stability        'monodromy' (Magnus, all multipliers, cost (2d)^3 per step), 'reduced'
                      (a monodromy of the few strongly modulated exponents, the others by
                      second-order perturbation around that core's Floquet solutions,
