@@ -113,25 +113,22 @@ def _locked_wake(problem, nu: float, amplitude: float, guess=None):
     """The locked periodic response of the wake equation to the lock-in mode's motion
     w_j = A sin(theta) at tuning nu = omega_s / omega (module wake_power; None when it does
     not converge): q'' - nu G (C_L0^2 - 3 q^2) q' + nu^2 q = nu F A cos(theta) (d/dtheta).
-    From ``guess`` (a response at the same A and a nearby tuning) it is continued in nu in
-    steps of at most 0.005, else taken from the forcing's branch on its fixed tuning grid
-    (:func:`_wake_branch`). Returns (the response, its harmonic-balance object)."""
-    from conductor_cli.model.wake_power import WakeCoefficients
+    From ``guess`` (a response at the same A and a tuning less than NU_STEP away) by one
+    Newton solve, else from the forcing's branch on its fixed tuning grid
+    (:func:`_wake_branch`: one solve from the grid point before nu, instead of steps of
+    NU_STEP from a guess farther away). Returns (the response, its harmonic-balance
+    object)."""
+    from conductor_cli.model.wake_power import NU_STEP, WakeCoefficients
 
     p = problem.model.params
     H = max(problem.hb.harmonics, 5)
     whb = _wake_harmonic_balance(H)
     # the reduced form takes B = F_D eta: with eta = 1, F_D = F A is the forcing itself
     coeffs = WakeCoefficients(C_L0=p.C_L0, G=p.G, F_D=p.F * amplitude)
-    if guess is None:
-        resp = _wake_branch(H, float(p.G), float(p.C_L0), float(coeffs.F_D)).at(nu)
+    if guess is not None and abs(nu - guess.nu) < NU_STEP:
+        resp = whb.solve_at_nu(nu, coeffs.G, coeffs.C_L0, coeffs.F_D, guess)
     else:
-        resp = guess
-        steps = max(1, int(abs(nu - guess.nu) / 0.005) + 1)
-        for target in np.linspace(guess.nu, nu, steps + 1)[1:]:
-            resp = whb.solve_at_nu(target, coeffs.G, coeffs.C_L0, coeffs.F_D, resp)
-            if not resp.converged:
-                break
+        resp = _wake_branch(H, float(p.G), float(p.C_L0), float(coeffs.F_D)).at(nu)
     return (resp if resp.converged else None), whb
 
 
