@@ -42,6 +42,7 @@ def _strokes(branch):
     return branch.data[["damper_amplitude.1", "damper_amplitude.2"]].to_numpy()
 
 
+@pytest.mark.xdist_group("test_branch_switching")  # the module fixture computed once
 def test_branch_point_is_switched_to_an_asymmetric_branch(switched):
     families, _ = switched
     assert families.complete, families.reasons
@@ -63,6 +64,7 @@ def test_branch_point_is_switched_to_an_asymmetric_branch(switched):
     assert new.metadata()["start"]["parent"] == 1
 
 
+@pytest.mark.xdist_group("test_branch_switching")
 def test_switched_orbits_satisfy_the_periodic_orbit_equations(switched):
     families, problem = switched
     new = families[families.switches[0].branch]
@@ -76,6 +78,7 @@ def test_switched_orbits_satisfy_the_periodic_orbit_equations(switched):
         assert check.extra["shooting_stable"] == p.floquet.stable
 
 
+@pytest.mark.xdist_group("test_branch_switching")
 @pytest.mark.slow
 def test_stable_switched_orbit_matches_time_integration(switched):
     """From the orbit's state perturbed by 1e-6, 100 periods: the trajectory stays on (and
@@ -89,6 +92,7 @@ def test_stable_switched_orbit_matches_time_integration(switched):
     assert check.passed, check.detail
 
 
+@pytest.mark.xdist_group("test_branch_switching")
 def test_doubled_balance_holds_the_period_one_orbit(switched):
     """The period-2 harmonic balance (phase b_2(w_j) = 0) at omega/2 with 2H harmonics: the
     parent's orbit embedded by harmonic h -> 2h solves it to the parent's own residual, and

@@ -84,6 +84,7 @@ def test_real_model_unchanged_by_complex_support():
 
 
 # -- the fold curve --------------------------------------------------------------------------
+@pytest.mark.xdist_group("test_codim2")  # the module fixture computed once
 def test_fold_system_jacobian_matches_differences(families):
     """The complex-step second derivatives of the minimally augmented system."""
     from conductor_cli.engine.codim2.fold import FoldSystem
@@ -103,6 +104,7 @@ def test_fold_system_jacobian_matches_differences(families):
     assert np.max(np.abs(fd - DG @ d)) <= 1e-5 * np.max(np.abs(DG @ d))
 
 
+@pytest.mark.xdist_group("test_codim2")
 def test_one_parameter_folds_lie_on_the_fold_curve(families, fold_curve):
     """Every fold located on the omega_s branches at sampled xi_s lies on the fold curve:
     the curve corrected at that xi_s has its omega_s within 1e-6 relative."""
@@ -132,6 +134,7 @@ def test_one_parameter_folds_lie_on_the_fold_curve(families, fold_curve):
     assert checked >= 2
 
 
+@pytest.mark.xdist_group("test_codim2")
 def test_cusp_found_and_confirmed_by_one_parameter_runs(fold_curve):
     """A cusp on the fold curve: two folds of the omega_s branch just below it, none just
     above (one-parameter runs started from the curve's orbit at the cusp)."""
@@ -168,6 +171,7 @@ def _curve_orbit(curve, i):
 
 
 # -- the peak curve --------------------------------------------------------------------------
+@pytest.mark.xdist_group("test_codim2")
 def test_located_amplitude_maxima_lie_on_the_peak_curve(families):
     case = _case(0.1)
     peak = continue_peak_from(case, "xi_s", (0.09, 0.11), 0.1, case, families[0.1])
@@ -186,6 +190,7 @@ def test_located_amplitude_maxima_lie_on_the_peak_curve(families):
 
 
 # -- torus curves ----------------------------------------------------------------------------
+@pytest.mark.xdist_group("test_codim2")
 def test_one_parameter_torus_points_lie_on_the_torus_curves(families):
     """Torus points located on the omega_s branches (monodromy multipliers, Magnus) at
     sampled xi_s lie on the torus curves (Hill exponents, another method) to 1e-6 relative

@@ -52,6 +52,7 @@ def _fold(branch):
     return next(p for p in branch.points if p.bifurcation == "fold")
 
 
+@pytest.mark.xdist_group("test_continuation")  # the module fixture computed once
 def test_default_parameters_have_two_labelled_families(default_families):
     _, fams, branches = default_families
     assert sorted(fams) == ["lock-in", "wake"] and len(branches) == 2
@@ -88,6 +89,7 @@ def _near_fold(branch):
                + abs(p.observables.amplitude - fold.observables.amplitude))
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_hb_orbits_match_shooting(default_families):
     from scipy.integrate import solve_ivp
 
@@ -112,6 +114,7 @@ def test_hb_orbits_match_shooting(default_families):
     assert abs(_near_fold(fams["lock-in"]).omega_s - fold.omega_s) < 0.01 * fold.omega_s
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_floquet_multipliers_match_variational_equations(default_families):
     params, fams, _ = default_families
     model = ConductorModel(params)
@@ -129,6 +132,7 @@ def test_floquet_multipliers_match_variational_equations(default_families):
             assert p.floquet.trivial_multiplier_error < 1e-6
 
 
+@pytest.mark.xdist_group("test_continuation")
 @pytest.mark.parametrize("family", ["lock-in", "wake"])
 def test_stable_points_agree_with_time_integration(default_families, family):
     """Started on the HB orbit and integrated until steady (not for a fixed time)."""
@@ -157,6 +161,7 @@ def test_stable_points_agree_with_time_integration(default_families, family):
         assert abs(steady.period - p.period) <= 1e-7 * p.period
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_harmonic_convergence_is_spectral_and_default_is_converged(default_families):
     """Amplitude error against H=24 decays exponentially: fit log(err) = a - b H.
 
@@ -201,6 +206,7 @@ def test_harmonic_convergence_is_spectral_and_default_is_converged(default_famil
     assert checked > 60
 
 
+@pytest.mark.xdist_group("test_continuation")
 @pytest.mark.parametrize("order", MAGNUS_ORDERS)
 def test_magnus_monodromy_has_its_order(default_families, order):
     """The fitted convergence order of each Magnus integrator on a lock-in orbit of the
@@ -288,6 +294,7 @@ def test_batched_expm_degree_follows_the_norm_at_rounding_accuracy(norm):
     assert taylor_degree(0.5) == 14 and taylor_degree(0.07) < taylor_degree(0.17) < 14
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_fold_and_torus_are_located_and_confirmed_by_shooting(default_families):
     params, fams, _ = default_families
     model = ConductorModel(params)
@@ -310,6 +317,7 @@ def test_fold_and_torus_are_located_and_confirmed_by_shooting(default_families):
     assert cplx.size and np.min(np.abs(np.abs(cplx) - 1.0)) < 1e-6
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_hopf_points_are_eigenvalue_crossings(default_families):
     params, fams, _ = default_families
     model = ConductorModel(params)
@@ -375,6 +383,7 @@ def test_time_integration_start_is_deduplicated_and_starts_hopf_free_ranges():
     assert b.data.loc[b.data["omega_s"].idxmin(), "amplitude"] == pytest.approx(a300, rel=1e-8)
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_branch_returning_to_zero_amplitude_ends_at_its_hopf_point(default_families):
     """The wake family traced backwards from a middle point comes back to the Hopf point it
     was born at: status hopf_end, a final zero-amplitude 'hopf' row at that Hopf point."""

@@ -99,6 +99,7 @@ def small_run(tmp_path_factory):
     return study, mode_study, modes, result, out
 
 
+@pytest.mark.xdist_group("test_envelope")  # the module fixture computed once
 def test_each_mode_equals_a_single_mode_wind_speed_run(small_run):
     """The envelope's job of mode j is the study with beam_modes = the window, lock_in_mode
     j and continuation.wind_speed over the mode's range: same branches to 1e-8."""
@@ -139,6 +140,7 @@ def test_each_mode_equals_a_single_mode_wind_speed_run(small_run):
     assert v_lo >= speeds[0] - 1e-9 and v_hi <= speeds[1] + 1e-9
 
 
+@pytest.mark.xdist_group("test_envelope")
 def test_envelope_outputs_and_resume(small_run):
     study, mode_study, modes, result, out = small_run
     table = pd.read_csv(out / "envelope.csv")
@@ -287,6 +289,7 @@ def test_envelope_block_rules(tmp_path):
     assert result.exit_code == 2 and "conductor envelope" in result.output
 
 
+@pytest.mark.xdist_group("test_envelope")
 def test_envelope_objective_reads_the_envelope(small_run, tmp_path):
     """The optimiser's objective is the envelope's own number (here from the cached jobs of
     the module's run: copying its results makes every mode a cache hit)."""
@@ -353,6 +356,7 @@ def test_a_truncated_tail_below_another_modes_orbit_leaves_the_maximum():
     assert not tail_below_envelope(7, [(1.049, 6.0, False)], (1.0, 1.049), table)
 
 
+@pytest.mark.xdist_group("test_envelope")
 def test_the_command_prints_the_envelope_fatigue_and_screening(small_run, tmp_path):
     """conductor envelope end to end on the module's results (every mode a cache hit): the
     summary, the Miner line (Weibull) and the TB 273 screening; --strict exits 1 because the
@@ -437,6 +441,7 @@ def test_optimise_runs_one_envelope_per_evaluation_at_the_physical_damper_positi
     assert str(result.best.result.status) == "band_maximum"
 
 
+@pytest.mark.xdist_group("test_envelope")
 def test_the_optimiser_evaluates_the_real_envelope(small_run, tmp_path):
     """One evaluation of the envelope objective at the study's own damper position, its
     envelope a cache hit of the module's run (copied in as the first evaluation's
@@ -458,6 +463,7 @@ def test_the_optimiser_evaluates_the_real_envelope(small_run, tmp_path):
     assert ev.result.complete == (summary["status"] == "ok")
 
 
+@pytest.mark.xdist_group("test_envelope")
 @pytest.mark.slow
 def test_envelope_on_a_dask_local_cluster_writes_the_same_bytes(small_run, tmp_path):
     """The envelope's mode jobs on a dask.distributed LocalCluster worker process (loopback)

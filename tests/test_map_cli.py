@@ -48,6 +48,7 @@ def small_map():
     return compute_map(case, "xi_s", (0.095, 0.105), seeds=(0.1,))
 
 
+@pytest.mark.xdist_group("test_map_cli")  # the module fixture computed once
 def test_map_output_files(tmp_path, small_map):
     study = parse_study({"study": "small", "continuation": {"omega_s": [355, 395]},
                          "solver": {"harmonics": 5}, "map": {"xi_s": [0.095, 0.105]}})
@@ -74,6 +75,7 @@ def test_map_output_files(tmp_path, small_map):
     assert row["amplitude"] == pytest.approx(seed["amplitude_max"]["amplitude"], rel=1e-6)
 
 
+@pytest.mark.xdist_group("test_map_cli")
 def test_hopf_curves_match_hopf_points_located_at_fixed_p(small_map):
     """Each Hopf curve point is the Hopf point that hopf.find_hopf_points locates (grid
     scan and Brent's method) in the model at that p."""
@@ -89,6 +91,7 @@ def test_hopf_curves_match_hopf_points_located_at_fixed_p(small_map):
         assert min(abs(h.omega_s - q.omega_s) for h in found) <= 1e-9 * q.omega_s
 
 
+@pytest.mark.xdist_group("test_map_cli")
 def test_fold_curve_spans_the_bounds_and_has_unit_multiplier(small_map):
     folds = [c for c in small_map.curves if c.type == "fold"]
     assert len(folds) == 1 and folds[0].status == "parameter_bound"

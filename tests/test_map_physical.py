@@ -46,6 +46,7 @@ def written(tmp_path_factory):
     return study, result, out, {p.name for p in files}
 
 
+@pytest.mark.xdist_group("test_map_physical")  # the module fixture computed once
 def test_physical_map_columns_and_units(written):
     study, result, out, names = written
     assert {"curves.csv", "peak.csv", "map.png", "peak.png", "peak_stress.png",
@@ -67,6 +68,7 @@ def test_physical_map_columns_and_units(written):
     assert (peak["stress_mpa"] > 0).all()
 
 
+@pytest.mark.xdist_group("test_map_physical")
 def test_physical_map_peak_is_the_wind_speed_runs_peak(written):
     """At the seed x_s = 3.5 m, the peak.csv row is the located amplitude maximum of the
     study's own wind-speed run (the sweep's job, with f_L ~ V^2): wind speed, amplitude_mm and

@@ -187,9 +187,9 @@ def test_sampled_fraction_bounds_the_sampled_maximum():
 
 def test_span_maximum_refines_only_candidates_and_equals_the_full_refinement(monkeypatch):
     """The span maximum refines the time maximum only at grid points whose sampled one is
-    within sampled_fraction of the largest: the same value and grid point as refining all
-    401 (30 random coefficient sets of a 3-mode window with residual modes), with few
-    candidates."""
+    within sampled_fraction of the largest: the same value as refining all 401, to the
+    rounding of the batched products (30 random coefficient sets of a 3-mode window with
+    residual modes), with few candidates; a non-finite row gives nan, not an error."""
     from conductor_cli.engine import harmonic_balance, problem
 
     params = ModelParams.from_dict(dict(beam_modes=[60, 61, 62], lock_in_mode=60,
@@ -217,7 +217,13 @@ def test_span_maximum_refines_only_candidates_and_equals_the_full_refinement(mon
     monkeypatch.setattr(problem, "sampled_fraction", lambda H: -np.inf)  # every point
     full = [span_max(Cw) for Cw in sets]
     xi, _ = model.span_grid
-    assert [v for v, _ in pruned] == [v for v, _ in full]
+    a, b = np.array([v for v, _ in pruned]), np.array([v for v, _ in full])
+    assert np.max(np.abs(a - b) / b) <= 1e-15  # (rounding of the batch products)
     assert all(n == len(xi) for _, n in full)
     assert max(n for _, n in pruned) < 40
     assert harmonic_balance.sampled_fraction(H) > 0.98
+    rows = np.ones((5, 2 * H + 1))
+    assert problem._largest_time_maximum(rows, H)[:2] == (0, pytest.approx(
+        harmonic_balance.trig_max_abs(rows[0], H), rel=1e-15))
+    rows[2, 0] = np.nan  # a non-finite row: all rows refined, the value is nan (no error)
+    assert np.isnan(problem._largest_time_maximum(rows, H)[1])

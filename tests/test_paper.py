@@ -15,6 +15,7 @@ paper's own statements, checked on the lock-in family:
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -34,20 +35,28 @@ STUDIES = {
 }
 
 
+@functools.cache
+def _study_point(name: str, index: int):
+    """(swept value, the lock-in branch, all branches) of sweep point ``index`` of study
+    ``name``, computed once per test process (the stability tests, spread over the
+    processes, compute only their own point)."""
+    key = STUDIES[name]
+    study = load_study(CONFIGS / f"{name}.yaml")
+    assert tuple(study.sweep) == (key,)
+    point = study.points[index]
+    branches = compute_families(study.case(point.index))
+    lock = [b for b in branches if b.family == "lock-in"]
+    assert len(lock) == 1, f"{name} {point.label}: {len(lock)} lock-in families"
+    return point.values[key], lock[0], branches
+
+
 @pytest.fixture(scope="module")
 def studies():
-    out = {}
-    for name, key in STUDIES.items():
-        study = load_study(CONFIGS / f"{name}.yaml")
-        assert tuple(study.sweep) == (key,)
-        results = []
-        for point in study.points:
-            branches = compute_families(study.case(point.index))
-            lock = [b for b in branches if b.family == "lock-in"]
-            assert len(lock) == 1, f"{name} {point.label}: {len(lock)} lock-in families"
-            results.append((point.values[key], lock[0], branches))
-        out[name] = results
-    return out
+    return {name: [_study_point(name, i) for i in range(_points(name))] for name in STUDIES}
+
+
+def _points(name: str) -> int:
+    return len(load_study(CONFIGS / f"{name}.yaml").points)
 
 
 def _peak(branch):
@@ -58,6 +67,7 @@ def _peak(branch):
     return best.amplitude, best.omega, best.omega_s
 
 
+@pytest.mark.xdist_group("test_paper_studies")  # the module fixture computed once
 def test_fig3_amplitude_decreases_as_damper_moves_from_the_clamp(studies):
     values = [v for v, _, _ in studies["damper_position"]]
     peaks = [_peak(b)[0] for _, b, _ in studies["damper_position"]]
@@ -65,6 +75,7 @@ def test_fig3_amplitude_decreases_as_damper_moves_from_the_clamp(studies):
     assert peaks[0] > peaks[1] > peaks[2]
 
 
+@pytest.mark.xdist_group("test_paper_studies")
 def test_fig4_inspan_mass(studies):
     (v1, b1, _), (v2, b2, _), (v3, b3, _) = studies["inspan_mass"]
     assert (v1, v2, v3) == (0.001, 0.01, 0.1)
@@ -76,6 +87,7 @@ def test_fig4_inspan_mass(studies):
     assert a1 < a3 < 1.05 * a1  # peak raised slightly
 
 
+@pytest.mark.xdist_group("test_paper_studies")
 def test_fig5_amplitude_decreases_with_hanging_mass(studies):
     values = [v for v, _, _ in studies["hanging_mass"]]
     peaks = [_peak(b)[0] for _, b, _ in studies["hanging_mass"]]
@@ -83,6 +95,7 @@ def test_fig5_amplitude_decreases_with_hanging_mass(studies):
     assert peaks[0] > peaks[1] > peaks[2]
 
 
+@pytest.mark.xdist_group("test_paper_studies")
 def test_fig6_amplitude_increases_with_dashpot_damping(studies):
     values = [v for v, _, _ in studies["dashpot"]]
     peaks = [_peak(b)[0] for _, b, _ in studies["dashpot"]]
@@ -90,6 +103,7 @@ def test_fig6_amplitude_increases_with_dashpot_damping(studies):
     assert all(a < b for a, b in zip(peaks, peaks[1:], strict=False))
 
 
+@pytest.mark.xdist_group("test_paper_studies")
 def test_every_lock_in_branch_is_stable_beyond_its_located_fold(studies):
     for name, results in studies.items():
         for value, lock, _ in results:
@@ -106,12 +120,11 @@ def test_every_lock_in_branch_is_stable_beyond_its_located_fold(studies):
 
 #: (study, index of its sweep point): one stability test per lock-in branch, so that the
 #: test processes share the integrations
-BRANCHES = [(name, i) for name in STUDIES
-            for i in range(len(load_study(CONFIGS / f"{name}.yaml").points))]
+BRANCHES = [(name, i) for name in STUDIES for i in range(_points(name))]
 
 
 @pytest.mark.parametrize(("name", "index"), BRANCHES)
-def test_stability_agrees_with_time_integration(studies, name, index):
+def test_stability_agrees_with_time_integration(name, index):
     """From an orbit perturbed by 1e-4, the amplitude error shrinks on a stable orbit and grows
     on an unstable one (Floquet multipliers vs DOP853 integration).
 
@@ -123,7 +136,7 @@ def test_stability_agrees_with_time_integration(studies, name, index):
     from conductor_cli.engine.harmonic_balance import trig_max_abs
     from conductor_cli.model.equations import ConductorModel
 
-    value, lock, _ = studies[name][index]
+    value, lock, _ = _study_point(name, index)
     model = ConductorModel(_params_of(name, value))
     j = model.lock_in_index
     regular = [p for p in lock.points if p.regular and p.observables.amplitude > 0]

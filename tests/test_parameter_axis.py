@@ -26,6 +26,7 @@ def xi_families():
     return compute_families(case)
 
 
+@pytest.mark.xdist_group("test_parameter_axis")  # the module fixture computed once
 def test_branches_in_xi_s_carry_the_key_and_the_fixed_omega_s(xi_families):
     assert xi_families.complete, xi_families.reasons
     assert len(xi_families) == 2
@@ -39,6 +40,7 @@ def test_branches_in_xi_s_carry_the_key_and_the_fixed_omega_s(xi_families):
     assert [p.bifurcation for p in lock.points if p.bifurcation == "fold"] == ["fold"]
 
 
+@pytest.mark.xdist_group("test_parameter_axis")
 def test_orbits_agree_with_the_omega_s_continuation(xi_families):
     """At sampled xi_s the orbits of the xi_s branches at omega_s = 370 are the orbits of the
     omega_s branches at xi_s (amplitude and period to 1e-8, same stability)."""
@@ -65,6 +67,7 @@ def _axis(families, params):
     return ParameterAxis(params, "xi_s", WS, BOUNDS, SETTINGS)
 
 
+@pytest.mark.xdist_group("test_parameter_axis")
 def test_fold_in_xi_s_lies_on_the_fold_curve(xi_families):
     """A fold of the xi_s branch at fixed omega_s is a point where F_z is singular: the fold
     curve (codim2) corrected at that xi_s passes through omega_s = 370 to 1e-6."""

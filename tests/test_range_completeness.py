@@ -43,6 +43,7 @@ def _amplitude_on(problem, branch, omega_s):
     return problem.observables(z, omega_s).amplitude
 
 
+@pytest.mark.xdist_group("test_range_completeness")  # the module fixture computed once
 @pytest.mark.parametrize("rng", [(390.0, 410.0), (380.0, 420.0), (300.0, 400.0),
                                  (350.0, 420.0)])
 def test_sub_ranges_find_the_lock_in_branch(rng, full_lock_in, problem):
@@ -64,6 +65,7 @@ def test_sub_ranges_find_the_lock_in_branch(rng, full_lock_in, problem):
             assert p.observables.amplitude == pytest.approx(amp, rel=1e-8)
 
 
+@pytest.mark.xdist_group("test_range_completeness")
 def test_branch_in_390_410_is_the_full_branch_restricted_to_it(full_lock_in, problem):
     rng = (390.0, 410.0)
     result = compute_families(Case(ModelParams(), rng))
@@ -86,6 +88,7 @@ def test_branch_in_390_410_is_the_full_branch_restricted_to_it(full_lock_in, pro
     assert sorted(b.family for b in result) == ["lock-in", "wake"]
 
 
+@pytest.mark.xdist_group("test_range_completeness")
 @pytest.mark.parametrize("amplitude", [0.5, 1.0])
 def test_large_hopf_amplitude_never_reports_orbits_outside_the_range(amplitude, full_lock_in,
                                                                      problem):

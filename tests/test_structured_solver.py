@@ -117,6 +117,13 @@ def test_linear_solver_setting():
     sdm = [N for N in range(1, 30) if resolve_linear_solver("auto", N, 4, 11, 24)
            == "structured"]
     assert paper == list(range(6, 30)) and sdm == list(range(13, 30))
+    # and the problem passes its own sizes: four damper masses at H = 5 (24 samples)
+    four = [{"xi_s": 0.01 * (q + 1)} for q in range(4)]
+    for N, solver in ((8, "DenseLU"), (13, "StructuredSchur")):
+        model = ConductorModel(ModelParams.from_dict({"beam_modes": N, "dampers": four}))
+        problem = PeriodicOrbitProblem(model, SolverSettings(harmonics=5))
+        assert (problem.hb.K, problem.hb.n_samples, model.n) == (11, 24, 4)
+        assert type(problem.linear_solver).__name__ == solver
     with pytest.raises(ParameterError, match="linear_solver: must be one of auto, dense"):
         SolverSettings(linear_solver="sparse")
 

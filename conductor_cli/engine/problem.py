@@ -538,7 +538,9 @@ def _largest_time_maximum(rows: np.ndarray, H: int) -> tuple[int, float, float]:
     is at least the largest one times :func:`sampled_fraction`: the others' maxima are
     below that (on the span's 401-point grid a few rows instead of all)."""
     sampled = trig_sampled_max_abs(rows, H)
-    candidates = np.flatnonzero(sampled >= sampled_fraction(H) * sampled.max())
+    # (a margin for the samples' rounding; every row where the largest is not finite)
+    candidates = np.flatnonzero(~(sampled < sampled_fraction(H) * (1.0 - 1e-12)
+                                  * sampled.max()))
     vals, phases = trig_max_abs(rows[candidates], H, return_phase=True)
     best = int(np.argmax(vals))
     return int(candidates[best]), float(vals[best]), float(phases[best])
