@@ -44,7 +44,10 @@ def find_hopf_points(
 
     lo, hi = omega_s_range
     grid_ws = np.linspace(lo, hi, grid)
-    pairs = [_upper(_sorted_eigenvalues(A)) for A in model.trivial_jacobians(grid_ws)]
+    # one batched eigenvalue call (LAPACK per matrix, as one call each)
+    lam = np.linalg.eigvals(model.trivial_jacobians(grid_ws))
+    lam = np.take_along_axis(lam, np.argsort(lam.imag, axis=1), axis=1)
+    pairs = [_upper(row) for row in lam]
     found = []
     for k in range(grid - 1):
         a, b = pairs[k], pairs[k + 1]
@@ -52,12 +55,11 @@ def find_hopf_points(
             continue
         # match pairs between grid points one to one by nearest eigenvalue; a pair without a
         # mutual partner (born from, or dying into, two real eigenvalues) is not a crossing
-        for lam_a in a:
-            lam_b = b[np.argmin(np.abs(b - lam_a))]
-            if a[np.argmin(np.abs(a - lam_b))] != lam_a:
-                continue
-            if np.sign(lam_a.real) == np.sign(lam_b.real) or lam_a.real == 0:
-                continue
+        dist = np.abs(b[None, :] - a[:, None])
+        partner = b[np.argmin(dist, axis=1)]
+        mutual = a[np.argmin(dist, axis=0)[np.argmin(dist, axis=1)]] == a
+        crossing = mutual & (np.sign(a.real) != np.sign(partner.real)) & (a.real != 0)
+        for lam_a in a[crossing]:
 
             def sigma(ws, target=lam_a):
                 up = _upper_pairs(model, ws)

@@ -89,7 +89,7 @@ class StructuredJacobian:
 
 
 def _sample_operator(hb: HarmonicBalance, g: np.ndarray) -> np.ndarray:
-    """T[g] = P diag(g) E for time series g (..., Ns): shape (..., K, K). As (P g) E, one
+    """T[g] = P diag(g) E for time series g (..., Ns): shape (..., K, K). As (P diag(g)) E, one
     (batched) matrix product: np.einsum with a path spent 0.1 ms per call finding it
     (docs/performance.md Sec. 8j)."""
     return (hb.P * g[..., None, :]) @ hb.E
