@@ -32,8 +32,10 @@ def trivial_eigenvalues(model: ConductorModel, omega_s: float) -> np.ndarray:
 
 
 def _sorted_eigenvalues(A: np.ndarray) -> np.ndarray:
+    """Eigenvalues of A (n, n) or of each matrix of a stack (m, n, n) (one batched LAPACK
+    call, the same numbers as one call per matrix), sorted by imaginary part."""
     lam = np.linalg.eigvals(A)
-    return lam[np.argsort(lam.imag)]
+    return np.take_along_axis(lam, np.argsort(lam.imag, axis=-1), axis=-1)
 
 
 def find_hopf_points(
@@ -44,10 +46,7 @@ def find_hopf_points(
 
     lo, hi = omega_s_range
     grid_ws = np.linspace(lo, hi, grid)
-    # one batched eigenvalue call (LAPACK per matrix, as one call each)
-    lam = np.linalg.eigvals(model.trivial_jacobians(grid_ws))
-    lam = np.take_along_axis(lam, np.argsort(lam.imag, axis=1), axis=1)
-    pairs = [_upper(row) for row in lam]
+    pairs = [_upper(row) for row in _sorted_eigenvalues(model.trivial_jacobians(grid_ws))]
     found = []
     for k in range(grid - 1):
         a, b = pairs[k], pairs[k + 1]
@@ -56,8 +55,9 @@ def find_hopf_points(
         # match pairs between grid points one to one by nearest eigenvalue; a pair without a
         # mutual partner (born from, or dying into, two real eigenvalues) is not a crossing
         dist = np.abs(b[None, :] - a[:, None])
-        partner = b[np.argmin(dist, axis=1)]
-        mutual = a[np.argmin(dist, axis=0)[np.argmin(dist, axis=1)]] == a
+        nearest = np.argmin(dist, axis=1)
+        partner = b[nearest]
+        mutual = a[np.argmin(dist, axis=0)[nearest]] == a
         crossing = mutual & (np.sign(a.real) != np.sign(partner.real)) & (a.real != 0)
         for lam_a in a[crossing]:
 

@@ -271,6 +271,8 @@ def best_tuned_response(eta, coeffs, air_density, strouhal, hb: WakeHarmonicBala
 
 #: the phase of q's first harmonic at which :func:`response_at_tuning` starts its branch
 BRANCH_START_PHASE = 0.5 * np.pi - 0.02
+#: the tuning step of the continuation in nu of :func:`response_at_tuning` and WakeBranch
+NU_STEP = 0.005
 
 
 def response_at_tuning(eta, nu, coeffs, hb: WakeHarmonicBalance) -> WakeResponse:
@@ -284,10 +286,6 @@ def response_at_tuning(eta, nu, coeffs, hb: WakeHarmonicBalance) -> WakeResponse
         if not resp.converged:
             break
     return resp
-
-
-#: the tuning step of the continuation in nu of :func:`response_at_tuning` and WakeBranch
-NU_STEP = 0.005
 
 
 class WakeBranch:
@@ -322,8 +320,7 @@ class WakeBranch:
         """The locked response at tuning ``nu``: from the grid response nearest to it on the
         side of nu_0 (within NU_STEP), one Newton solve; unconverged when the path ended
         before it."""
-        offset = (nu - self.start.nu) / NU_STEP
-        k = int(math.floor(offset)) if offset >= 0 else int(math.ceil(offset))
+        k = int((nu - self.start.nu) / NU_STEP)  # (towards zero: the grid point before nu)
         resp = self._grid_response(k)
         if resp.converged and nu == self.start.nu + k * NU_STEP:
             return resp
