@@ -484,3 +484,54 @@ def test_magnus_monodromy_in_chunks_equals_the_whole_period(monkeypatch):
     chunked = floquet.magnus_monodromy(jac, 2 * np.pi / 3.0, 64)
     assert not np.array_equal(whole, chunked)  # a different order of products
     assert np.max(np.abs(chunked - whole)) < 1e-12 * np.max(np.abs(whole))
+
+
+@pytest.mark.xdist_group("test_continuation")
+def test_chord_last_update_gives_the_newton_orbit_with_fewer_jacobians(default_families,
+                                                                        monkeypatch):
+    """The corrector's last update by the factors at hand (PeriodicOrbitProblem._chord_ends):
+    along a default branch, every arclength step and every fixed-omega_s correction
+    converges (or not) as full Newton does (CHORD_MARGIN = 0 turns the chord off), within
+    1e-12 of the orbit's size, in the same number of iterations, with the same tangent to
+    1e-10 (refined at the new orbit: from the older factors alone it is 1e-6 off, which
+    moved a located fold by 1e-6) and the same bordered-determinant sign, and with fewer
+    Jacobians."""
+    import conductor_cli.engine.harmonic_balance as hb_module
+    import conductor_cli.engine.problem as problem_module
+
+    calls = {"jacobian": 0}
+    full = hb_module.HarmonicBalance.residual_and_jacobian
+
+    def counted(self, *args):
+        calls["jacobian"] += 1
+        return full(self, *args)
+
+    monkeypatch.setattr(hb_module.HarmonicBalance, "residual_and_jacobian", counted)
+    params, families, _ = default_families
+    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
+    points = [p for p in families["lock-in"].points if p.tangent is not None and p.regular][::8]
+    assert len(points) >= 5
+
+    def corrected(margin):
+        monkeypatch.setattr(problem_module, "CHORD_MARGIN", margin)
+        calls["jacobian"] = 0
+        out = []
+        for p in points:
+            res = problem.correct_arclength(p.u + 0.05 * p.tangent, p.tangent)
+            z, ok, it = problem.correct_fixed(p.z * (1.0 + 1e-4), p.omega_s)
+            out.append((res.converged, res.iterations, res.u, ok, it, z, res.tangent,
+                        res.bordered_sign))
+        return out, calls["jacobian"]
+
+    margin = problem_module.CHORD_MARGIN
+    plain, plain_jacobians = corrected(0.0)
+    chord, chord_jacobians = corrected(margin)
+    for (c1, i1, u1, ok1, it1, z1, t1, s1), (c2, i2, u2, ok2, it2, z2, t2, s2) in zip(
+            plain, chord, strict=True):
+        assert c1 and c2 and i1 == i2 and s1 == s2 and ok1 == ok2 and it1 == it2
+        assert problem.wnorm(u1 - u2) <= 1e-12 * problem.wnorm(u1)
+        assert problem.wnorm(t1 - t2) <= 1e-10
+        if ok1:  # (the smallest orbit, next to the Hopf point, is too far from its guess)
+            assert problem.orbit_norm(z1 - z2) <= 1e-12 * problem.orbit_norm(z1)
+    assert sum(ok for _, _, _, ok, *_ in plain) >= len(points) - 1
+    assert chord_jacobians < plain_jacobians

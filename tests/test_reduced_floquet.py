@@ -556,3 +556,41 @@ def test_an_undecided_fold_pair_reads_boundary_with_its_trivial_deviation():
     assert stability_of(point) == "boundary"
     assert stability_of(replace(point, floquet=own)) == "stable"
     assert stability_of(replace(point, floquet=own, bifurcation="fold")) == "boundary"
+
+
+def test_a_problem_whose_plain_split_keeps_failing_takes_the_monodromy_at_once(monkeypatch):
+    """Below FLOQUET_CORE_MIN_STATES, after SPLIT_SKIP_AFTER orbits in a row whose plain split
+    failed (forced by a zero PLAIN_MAX_CORE) the problem takes the monodromy without trying
+    the split, except at every SPLIT_RETRY-th orbit; every result is that monodromy's. A
+    split that converges again resets the count."""
+    import conductor_cli.engine.problem as problem_module
+    import conductor_cli.engine.reduced_floquet as reduced_floquet_module
+
+    problem, orbits = _orbits(8)
+    z, ws = orbits[0]
+    reduced = PeriodicOrbitProblem(problem.model, SolverSettings(stability="reduced"))
+    assert reduced.stability == "reduced"
+    assert problem.model.n_states < problem_module.FLOQUET_CORE_MIN_STATES
+    tried = []
+
+    def counted(*args, **kwargs):
+        result = reduced_floquet(*args, **kwargs)
+        tried.append(result.converged)
+        return result
+
+    monkeypatch.setattr(problem_module, "reduced_floquet", counted)
+    monkeypatch.setattr(reduced_floquet_module, "PLAIN_MAX_CORE", 0)
+    mono = reduced.monodromy_floquet(z, ws)
+    after, retry = problem_module.SPLIT_SKIP_AFTER, problem_module.SPLIT_RETRY
+    orbits_asked = after + 2 * retry + 3
+    for _ in range(orbits_asked):
+        taken = reduced.floquet(z, ws)
+        assert not isinstance(taken, ReducedFloquetResult)
+        assert np.allclose(taken.multipliers, mono.multipliers, rtol=1e-13, atol=0)
+    assert tried == [False] * (after + 2)  # the first ones, then one per SPLIT_RETRY orbits
+    monkeypatch.undo()
+    monkeypatch.setattr(problem_module, "reduced_floquet", counted)
+    for _ in range(retry):  # the next retry converges: the split is tried at every orbit
+        reduced.floquet(z, ws)
+    assert tried[after + 2] is True and tried[after + 3:] == [True] * (len(tried) - after - 3)
+    assert len(tried) > after + 3

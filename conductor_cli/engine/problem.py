@@ -23,6 +23,7 @@ does not account for every multiplier to its tolerance.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -201,6 +202,19 @@ def stability_method_for(setting: str, model: ConductorModel) -> str:
 #: 256 steps before: 0.034 vs 0.047 s at 44, 0.043 vs 0.133 s at 66)
 FLOQUET_CORE_MIN_STATES = 48
 
+#: a Newton iteration ends with a chord step (the factors at hand) where its next update is
+#: predicted below this fraction of newton_tol (PeriodicOrbitProblem._chord_ends; the chord
+#: update is then accepted by the same test as any update, or the iteration goes on)
+CHORD_MARGIN = 1.0
+
+#: 'reduced' without the core: after the plain split failed at this many orbits in a row, a
+#: problem takes the monodromy (their fallback) at once, trying the split again at every
+#: SPLIT_RETRY-th orbit. Measured on the Aster 570 envelope's widened windows (6 modes, 26
+#: states): the split converged at none of 820 orbits (j = 106, 108, 110, 115) and cost
+#: 3.6 ms each before the monodromy
+SPLIT_SKIP_AFTER = 4
+SPLIT_RETRY = 16
+
 HILL_MAX_REFINED = 8  # reduced fallback: Hill below this many uncertified exponents > 0.5
 
 
@@ -249,6 +263,7 @@ class PeriodicOrbitProblem:
         if self.linear_solver is None:
             self.linear_solver = linear_solver_for(self.settings.linear_solver, self.hb)
         self.stability = stability_method_for(self.settings.stability, self.model)
+        self._split_failures = self._split_skipped = 0  # (floquet: _tries_plain_split)
         ns, K = self.hb.n_states, self.hb.K
         ref = self.omega_ref or 2.0 * np.pi
         w_state = np.ones(ns)
@@ -309,9 +324,13 @@ class PeriodicOrbitProblem:
         iteration (not converged) when it returns True: a caller's test that the iterate is
         diverging or heading for an orbit it already has."""
         z = z0.copy()
-        for it in range(1, (max_iter or self.settings.newton_max_iter) + 1):
+        limit = max_iter or self.settings.newton_max_iter
+        it, prev = 0, np.inf
+        while it < limit:
+            it += 1
             F, A = self.residual_and_jacobian(z, omega_s)
-            dz = self.solve(self.linear_solver.without_parameter(A), -F)
+            factors = self.linear_solver.factor(self.linear_solver.without_parameter(A))
+            dz = None if factors is None else factors.solve(-F)
             if dz is None:
                 return z, False, it
             z = z + dz
@@ -319,7 +338,30 @@ class PeriodicOrbitProblem:
                 return z, True, it
             if abandon is not None and abandon(z, dz):
                 return z, False, it
+            size = float(np.linalg.norm(self.weights[:dz.size] * dz))
+            if it < limit and self._chord_ends(size, prev, z):
+                it += 1
+                dz = factors.solve(-self.hb.residual(z, omega_s))
+                z = z + dz
+                if self.converged(dz, z):
+                    return z, True, it
+                if abandon is not None and abandon(z, dz):
+                    return z, False, it
+            prev = size
         return z, False, it
+
+    def _chord_ends(self, size: float, prev: float, z: np.ndarray) -> bool:
+        """True when Newton's next update is predicted below CHORD_MARGIN times the
+        tolerance: with quadratic convergence e_{k+1} ~ e_k^2 / e_{k-1} * (e_k / e_{k-1}),
+        from the last two update sizes (weighted norm). The last update is then done with
+        the factors already at hand (a chord step: the residual at the new iterate, no new
+        Jacobian or factorisation), and accepted only by :meth:`converged` like any update;
+        it differs from the Newton update by O(e_k e_{k+1}), below the rounding of the
+        iterate. Not for a parameter axis (its residual comes with its Jacobian)."""
+        if self.axis is not None or not (size < prev < np.inf):
+            return False
+        orbit = self.orbit_norm(z)
+        return size**3 / prev**2 <= CHORD_MARGIN * self.settings.newton_tol * orbit
 
     def orbit_norm(self, z: np.ndarray) -> float:
         """The weighted norm of the Fourier part of z (the size :meth:`converged` judges an
@@ -364,35 +406,58 @@ class PeriodicOrbitProblem:
         bordered-determinant sign, from the last Newton factorisation: its matrix [A; W^2 t]
         is the tangent system's at the last iterate, which differs from the converged point
         by less than the Newton tolerance."""
-        u, ok, it, factors = self._arclength_newton(u_pred, t)
+        u, ok, it, factors, chord = self._arclength_newton(u_pred, t)
         if not ok:
             return NewtonResult(u, False, it)
         rhs = np.zeros(self.n)
         rhs[-1] = 1.0
         t_new = factors.solve(rhs)
+        if t_new is not None and chord:
+            t_new = self._refined_tangent(u, t_new, factors)
         if t_new is None:
             return NewtonResult(u, False, it)
         return NewtonResult(u, True, it, t_new / self.wnorm(t_new), factors.det_sign)
+
+    def _refined_tangent(self, u: np.ndarray, t0: np.ndarray, factors) -> np.ndarray | None:
+        """The tangent at u from t0, the solution of [A(u'); r] t0 = e_n with the factors of
+        the iterate u' before the last (chord) update: one correction t0 - [A(u'); r]^-1
+        [A(u) t0; 0], A(u) t0 by a complex step of the residual (exact to rounding:
+        Im F(u + i h t0) / h). The error goes from O(|u - u'|) (1e-6 of the orbit, enough to
+        move a located fold by as much) to O(|u - u'|^2)."""
+        h = 1e-20 / max(float(np.max(np.abs(t0))), 1e-300)
+        v = u + 1j * h * t0
+        At = np.imag(self.hb.residual(v[:-1], v[-1])) / h
+        dt = factors.solve(np.concatenate([At, [0.0]]))
+        return None if dt is None else t0 - dt
 
     def _arclength_newton(self, u_pred: np.ndarray, t: np.ndarray):
         u = u_pred.copy()
         row = (self.weights**2 * t)[None, :]
         prev_norm = np.inf
-        for it in range(1, self.settings.newton_max_iter + 1):
+        it = 0
+        while it < self.settings.newton_max_iter:
+            it += 1
             F, A = self.residual_and_jacobian(u[:-1], u[-1])
             rhs = -np.concatenate([F, [float(row[0] @ (u - u_pred))]])
             factors = self.linear_solver.factor(self.linear_solver.bordered(A, row))
             du = None if factors is None else factors.solve(rhs)
             if du is None:
-                return u, False, it, None
+                return u, False, it, None, False
             u = u + du
             norm = self.wnorm(du)
             if self.converged(du, u):
-                return u, True, it, factors
+                return u, True, it, factors, False
             if it > 2 and norm > prev_norm:  # diverging
-                return u, False, it, None
+                return u, False, it, None, False
+            if it < self.settings.newton_max_iter and self._chord_ends(norm, prev_norm, u):
+                it += 1  # the last update by the factors at hand (_chord_ends)
+                F = self.hb.residual(u[:-1], u[-1])
+                du = factors.solve(-np.concatenate([F, [float(row[0] @ (u - u_pred))]]))
+                u = u + du
+                if self.converged(du, u):
+                    return u, True, it, factors, True
             prev_norm = norm
-        return u, False, it, None
+        return u, False, it, None, False
 
     # -- orbit quantities ----------------------------------------------------------------
     def floquet(self, z: np.ndarray, omega_s: float) -> FloquetResult:
@@ -400,11 +465,17 @@ class PeriodicOrbitProblem:
         'reduced' (reduced_floquet.py; its Floquet core from FLOQUET_CORE_MIN_STATES states,
         below them the monodromy when the plain split does not converge) when it accounts
         for every multiplier to its tolerance, else 'hill' (hill_floquet.py) when it does,
-        else the monodromy."""
+        else the monodromy. Without the core, a problem whose plain split failed at
+        SPLIT_SKIP_AFTER orbits in a row takes the monodromy (their fallback) at once, and
+        tries the split again at every SPLIT_RETRY-th orbit (:meth:`_tries_plain_split`)."""
         if self.stability == "reduced":
             core = self.model.n_states >= FLOQUET_CORE_MIN_STATES
+            if not core and not self._tries_plain_split():
+                return self.monodromy_floquet(z, omega_s)
             result = reduced_floquet(self._hb(omega_s), z, self._omega_s(omega_s),
                                      steps=self.settings.core_steps, floquet_core=core)
+            if not core:
+                self._split_failures = 0 if result.converged else self._split_failures + 1
             if result.converged:
                 return result
             if not core or _hill_would_refine_many(result):
@@ -414,6 +485,18 @@ class PeriodicOrbitProblem:
             if result.converged:
                 return result
         return self.monodromy_floquet(z, omega_s)
+
+    def _tries_plain_split(self) -> bool:
+        """Whether this orbit tries the reduced method's plain split (no core): always while
+        it failed at fewer than SPLIT_SKIP_AFTER orbits in a row, then at every
+        SPLIT_RETRY-th orbit (one that converges resets the count)."""
+        if self._split_failures < SPLIT_SKIP_AFTER:
+            return True
+        self._split_skipped += 1
+        if self._split_skipped < SPLIT_RETRY:
+            return False
+        self._split_skipped = 0
+        return True
 
     def monodromy(self, z: np.ndarray, omega_s: float, steps: int | None = None,
                   order: int | None = None) -> np.ndarray:
@@ -620,21 +703,41 @@ class BracketShapes:
     derivatives: Any = None
 
 
+#: the residual modes' Chebyshev interpolants of :func:`_bracket_shapes`, per model and
+#: bracket: a bracket is two spacings of the span's fixed 401-point grid around its largest
+#: point, so the orbits of a branch share a few of them (model -> {(lo, hi): BracketShapes})
+_RESIDUAL_BRACKETS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def _bracket_shapes(model, lo: float, hi: float) -> BracketShapes:
     """The basis functions at xi for xi in (about) [lo, hi] (see _refine_span_max)."""
     res = getattr(model, "residual", None)
     pad = (hi - lo) / 16.0
     a, b = lo - pad, hi + pad
     modes = np.asarray(model.mode_numbers) * np.pi
+    if res is None:
+        return BracketShapes(model.basis_shapes, _sine_derivatives(modes))
+    if np.any((np.real(res.positions) >= a) & (np.real(res.positions) <= b)):
+        return BracketShapes(model.basis_shapes)
+    brackets = _RESIDUAL_BRACKETS.setdefault(model, {})
+    if (lo, hi) not in brackets:
+        brackets[lo, hi] = _residual_bracket(res, modes, a, b)
+    return brackets[lo, hi]
+
+
+def _sine_derivatives(modes: np.ndarray):
+    """xi -> (phi, phi', phi'') of the sine modes sin(i pi xi) (``modes`` = i pi)."""
 
     def sines(xi):
         arg = modes * xi
         return np.sin(arg), modes * np.cos(arg), -(modes**2) * np.sin(arg)
 
-    if res is None:
-        return BracketShapes(model.basis_shapes, sines)
-    if np.any((np.real(res.positions) >= a) & (np.real(res.positions) <= b)):
-        return BracketShapes(model.basis_shapes)
+    return sines
+
+
+def _residual_bracket(res, modes: np.ndarray, a: float, b: float) -> BracketShapes:
+    """The sine modes and the residual modes' Chebyshev interpolant on CHEBYSHEV_NODES nodes
+    over [a, b] (no damper point in it), with their xi-derivatives."""
     from numpy.polynomial import chebyshev
 
     n = CHEBYSHEV_NODES
@@ -643,6 +746,7 @@ def _bracket_shapes(model, lo: float, hi: float) -> BracketShapes:
     coef = chebyshev.chebfit(t_nodes, values, n - 1)  # (n, r)
     d1, d2 = chebyshev.chebder(coef, 1), chebyshev.chebder(coef, 2)
     scale = 2.0 / (b - a)  # dt / dxi
+    sines = _sine_derivatives(modes)
 
     def shapes(xi):
         t = (2.0 * xi - (a + b)) / (b - a)
