@@ -200,6 +200,33 @@ def test_orbits_on_the_grid_through_a_fold_and_between_modes():
     assert list(at[3.5]["y_max_mm"]) == pytest.approx([5.8])
 
 
+def test_the_plot_draws_every_run_of_every_branch_solid_or_dashed():
+    """envelope.png's thin lines: each branch's stable runs in the solid collection and its
+    unstable runs in the dashed one, each run carried on to the next run's first point (so
+    the line is unbroken; a branch's last run of one point adds a point, no length)."""
+    from conductor_cli.study.envelope_plot import _branch_lines
+    from conductor_cli.study.plotting import plt
+
+    v = [1.0, 2.0, 3.0, 2.0, 1.5, 4.0]
+    y = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    frames = {5: _branch(v, y, [True, True, False, False, False, True], 5),
+              6: _branch([2.4, 2.6], [0.5, 0.7], [True, True], 6)}
+    fig, ax = plt.subplots()
+    try:
+        _branch_lines(ax, frames, "amplitude_mm", None)
+        solid, dashed = ax.collections
+        runs = {"solid": [s.tolist() for s in solid.get_segments()],
+                "dashed": [s.tolist() for s in dashed.get_segments()]}
+        assert solid.get_linestyle()[0][1] is None and dashed.get_linestyle()[0][1]
+        x0, x1 = ax.get_xlim()
+    finally:
+        plt.close(fig)
+    assert runs["solid"] == [[[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]], [[4.0, 6.0]],
+                             [[2.4, 0.5], [2.6, 0.7]]]
+    assert runs["dashed"] == [[[3.0, 3.0], [2.0, 4.0], [1.5, 5.0], [4.0, 6.0]]]
+    assert x0 <= 1.0 and x1 >= 4.0  # the axes scaled to the collections
+
+
 def test_a_speed_without_stable_orbit_has_one_empty_row():
     frames = {2: _branch([1.0, 2.0], [1.0, 2.0], [False, False], 2)}
     t = envelope_table(frames, np.array([1.5]), D=0.03, clamp=None, ebm_y_mm=None)

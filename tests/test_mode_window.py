@@ -185,6 +185,48 @@ def test_sampled_fraction_bounds_the_sampled_maximum():
         assert frac <= ratio and 1.0 - ratio > 0.5 * (1.0 - frac)
 
 
+def test_time_maximum_is_the_largest_peak_not_the_largest_samples_peak():
+    """trig_max_abs refines every sampled peak within sampled_fraction of the largest sample:
+    on random trigonometric polynomials (H = 1..20) it is never below a 20001-phase grid and
+    never above the true maximum (that grid's best phase refined by a bounded search), to
+    1e-12; in some of them the maximum lies at a peak whose samples are not the largest (the
+    case refining only the largest sample's peak missed, by up to 0.9 % here); a
+    half-wave-symmetric series keeps the phase of its largest sample's peak."""
+    from scipy.optimize import minimize_scalar
+
+    from conductor_cli.engine.harmonic_balance import fourier_basis, trig_grid, trig_max_abs
+
+    rng = np.random.default_rng(1)
+    theta = np.linspace(0, 2 * np.pi, 20001)
+    other_peak = 0
+    for H in (1, 3, 5, 10, 20):
+        B = fourier_basis(H, theta)
+        n = trig_grid(H)
+        samples = fourier_basis(H, 2 * np.pi * np.arange(n) / n)
+        for _ in range(100):
+            c = rng.standard_normal((int(rng.integers(1, 30)), 2 * H + 1)) * (
+                rng.uniform(0.2, 1.0) ** np.arange(2 * H + 1))
+            best, phase = trig_max_abs(c, H, return_phase=True)
+            dense = np.abs(c @ B.T)
+            assert np.all(best >= dense.max(axis=1) * (1.0 - 1e-12))
+            for row, value, at in zip(c, best, theta[np.argmax(dense, axis=1)], strict=True):
+                res = minimize_scalar(lambda t, row=row, H=H: -abs(row @ fourier_basis(H, [t])[0]),
+                                      bounds=(at - 1e-3, at + 1e-3), method="bounded",
+                                      options={"xatol": 1e-12})
+                assert value <= -res.fun * (1.0 + 1e-12)
+            top = 2 * np.pi * np.argmax(np.abs(c @ samples.T), axis=1) / n
+            gap = np.abs(np.angle(np.exp(1j * (phase - top))))
+            other_peak += int(np.sum(gap > 2.5 * np.pi / n))
+    assert other_peak > 0
+    odd = np.zeros(11)
+    odd[[1, 2, 5, 6]] = [1.0, 0.3, 0.05, -0.02]  # harmonics 1 and 3 only: f(t + pi) = -f(t)
+    n = trig_grid(5)
+    values = np.abs(odd @ fourier_basis(5, 2 * np.pi * np.arange(n) / n).T)
+    _, phase = trig_max_abs(odd, 5, return_phase=True)
+    k = int(np.argmax(values))
+    assert abs(np.angle(np.exp(1j * (phase - 2 * np.pi * k / n)))) < 2 * np.pi / n
+
+
 def test_span_maximum_refines_only_candidates_and_equals_the_full_refinement(monkeypatch):
     """The span maximum refines the time maximum only at grid points whose sampled one is
     within sampled_fraction of the largest: the same value as refining all 401, to the

@@ -92,10 +92,16 @@ def sampled_fraction(harmonics: int, grid: int = 0) -> float:
 def trig_max_abs(
     coeffs: np.ndarray, harmonics: int, grid: int = 0, return_phase: bool = False
 ) -> np.ndarray:
-    """max over theta of |sum_k c_k phi_k(theta)| for coefficient rows (..., K).
+    """max over theta of |f(theta)| = |sum_k c_k phi_k(theta)| for coefficient rows (..., K).
 
-    Sampled on a fine grid, then refined by Newton iterations on the derivative (the maximum
-    of a trigonometric polynomial is a root of its derivative), so the result is accurate to
+    Sampled on a fine grid (:func:`trig_grid`); every sample that is a local maximum of |f|
+    and at least :func:`sampled_fraction` of the largest sample is refined (the maximum lies
+    within a spacing of one of them: Bernstein's inequality; a near-sinusoid has two, at its
+    positive and its negative peak, within a few per cent of each other) by Newton
+    iterations on f' from the vertex of the parabola through the three samples around it;
+    the largest is returned, or the largest sample's own peak unless another is larger by
+    more than 1e-12 relative (a symmetric orbit keeps one phase). With z_h = a_h - i b_h,
+    f' = -Im sum h z_h e^{i h theta} and f'' = -Re sum h^2 z_h e^{i h theta}. Accurate to
     rounding for smooth series. ``return_phase`` also returns the maximising phase.
     """
     c = np.atleast_2d(coeffs)
@@ -103,25 +109,45 @@ def trig_max_abs(
     n = trig_grid(harmonics, grid)
     theta, E = _sample_basis(harmonics, n)
     vals = c @ E.T  # (m, n)
-    idx = np.argmax(np.abs(vals), axis=1)
-    th = theta[idx]
+    mag = np.abs(vals)
+    rows = np.arange(vals.shape[0])
+    top = np.argmax(mag, axis=1)
+    sampled = mag[rows, top]
+    peak = ((mag >= np.roll(mag, 1, axis=1)) & (mag >= np.roll(mag, -1, axis=1))
+            & (mag >= sampled_fraction(harmonics, grid) * (1.0 - 1e-12) * sampled[:, None]))
+    peak[rows, top] = True
+    r, k = np.nonzero(peak)  # (row-major: by row, then phase)
+    # the vertex of the parabola through f at k - 1, k, k + 1 (cyclic), within a spacing
+    fm, f0, fp = vals[r, k - 1], vals[r, k], vals[r, (k + 1) % n]
+    curv = fm - 2.0 * f0 + fp
+    safe = curv != 0
+    shift = np.where(safe, 0.5 * (fm - fp) / np.where(safe, curv, 1.0), 0.0)
+    th = theta[k] + (2.0 * np.pi / n) * np.clip(shift, -1.0, 1.0)
     h = np.arange(1, harmonics + 1)
-    a, b = c[:, 1:K:2], c[:, 2:K:2]
+    z = c[r, 1:K:2] - 1j * c[r, 2:K:2]
+    hz, h2z = h * z, (h * h) * z
+    limit = np.pi / n
     for _ in range(8):
-        ch, sh = np.cos(np.outer(th, h)), np.sin(np.outer(th, h))
-        d1 = np.sum(h * (-a * sh + b * ch), axis=1)
-        d2 = np.sum(h**2 * (-a * ch - b * sh), axis=1)
-        safe = np.abs(d2) > 0
-        step = np.where(safe, d1 / np.where(safe, d2, 1.0), 0.0)
-        step = np.clip(step, -np.pi / n, np.pi / n)
+        e = np.exp(1j * (th[:, None] * h))
+        d2 = np.sum((h2z * e).real, axis=1)
+        step = np.clip(np.sum((hz * e).imag, axis=1) / np.where(d2 != 0, d2, np.inf),
+                       -limit, limit)  # d1 / d2 (0 where d2 = 0)
         th = th - step
         if np.all(np.abs(step) < 1e-15):
             break
-    best = np.abs(np.sum(fourier_basis(harmonics, th) * c, axis=1))
-    sampled = np.max(np.abs(vals), axis=1)
-    worse = best < sampled  # Newton wandered (flat maximum): keep the sampled phase
-    th = np.where(worse, theta[idx], th)
-    best = np.where(worse, sampled, best)
+    e = np.exp(1j * (th[:, None] * h))
+    val = np.abs(c[r, 0] + np.sum((z * e).real, axis=1))
+    worse = ~(val >= mag[r, k])  # Newton wandered (flat maximum): keep the sample
+    if np.any(worse):
+        th = np.where(worse, theta[k], th)
+        val = np.where(worse, mag[r, k], val)
+    if r.size > rows.size:  # a row with more than one candidate: its largest
+        own = np.flatnonzero(k == top[r])  # one per row, in row order
+        order = np.lexsort((-val, r))
+        largest = order[np.r_[True, r[order][1:] != r[order][:-1]]]  # one per row
+        pick = np.where(val[largest] > val[own] * (1.0 + 1e-12), largest, own)
+        val, th = val[pick], th[pick]
+    best = val
     if return_phase:
         return (best, th) if coeffs.ndim > 1 else (best[0], th[0])
     return best if coeffs.ndim > 1 else best[0]

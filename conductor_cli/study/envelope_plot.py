@@ -24,8 +24,14 @@ def _runs(stable: np.ndarray):
 
 
 def _branch_lines(ax, frames: dict[int, pd.DataFrame], ycol: str, clamp) -> None:
+    """Every mode's branches as thin grey lines, its stable runs solid and its unstable runs
+    dashed: two line collections (one artist each instead of one per run: the full band's
+    164 modes have about a thousand runs)."""
+    from matplotlib.collections import LineCollection
+
     from conductor_cli.model.bending import clamp_bending
 
+    runs: dict[bool, list[np.ndarray]] = {True: [], False: []}
     for _, frame in sorted(frames.items()):
         for _, b in frame.groupby("branch", sort=True):
             v = b["wind_speed"].to_numpy(float)
@@ -39,8 +45,12 @@ def _branch_lines(ax, frames: dict[int, pd.DataFrame], ycol: str, clamp) -> None
                      else bend.stress_ps / 1e6)
             stable = b["stable"].astype(str).str.lower().eq("true").to_numpy()
             for a, z in _runs(stable):
-                ax.plot(v[a:z], y[a:z], lw=0.5, color="0.55",
-                        ls="-" if stable[a] else "--")
+                runs[bool(stable[a])].append(np.column_stack([v[a:z], y[a:z]]))
+    for stable, segments in runs.items():
+        if segments:
+            ax.add_collection(LineCollection(segments, linewidths=0.5, colors="0.55",
+                                             linestyles="-" if stable else "--"))
+    ax.autoscale_view()
 
 
 def plot_envelope(frames, table: pd.DataFrame, ebm_y_mm, grid, study, path: Path) -> Path:
