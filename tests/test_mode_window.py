@@ -227,6 +227,33 @@ def test_time_maximum_is_the_largest_peak_not_the_largest_samples_peak():
     assert abs(np.angle(np.exp(1j * (phase - 2 * np.pi * k / n)))) < 2 * np.pi / n
 
 
+def test_a_deferred_span_maximum_is_the_one_observables_gives():
+    """A problem with defer_span leaves the span maximum out (nan) and with_span_maximum
+    adds exactly the value of the problem without it (random orbits of a 3-mode window with
+    residual modes); a point that has one, and a one-mode model, are left as they are."""
+    from conductor_cli.engine.problem import PeriodicOrbitProblem
+
+    params = ModelParams.from_dict(dict(beam_modes=[60, 61, 62], lock_in_mode=60,
+                                        dampers=[{"xi_s": 0.01}], residual_modes=True))
+    model = ConductorModel(params)
+    deferred = PeriodicOrbitProblem(model, defer_span=True)
+    inline = PeriodicOrbitProblem(model)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        u = rng.normal(size=deferred.n) / (1.0 + np.arange(deferred.n) % deferred.hb.K)
+        u[-2:] = [3.0e5, 3.0e5]  # omega, omega_s
+        late = deferred.make_point(u, with_floquet=False)
+        assert np.isnan(late.observables.displacement_max)
+        done = deferred.with_span_maximum(late)
+        now = inline.make_point(u, with_floquet=False)
+        assert done.observables == now.observables
+        assert deferred.with_span_maximum(done) is done
+    one = PeriodicOrbitProblem(ConductorModel(ModelParams()), defer_span=True)
+    p = one.make_point(np.concatenate([np.full(one.n - 2, 0.01), [356.0, 356.0]]),
+                       with_floquet=False)
+    assert one.with_span_maximum(p) is p and np.isfinite(p.observables.displacement_max)
+
+
 def test_span_maximum_refines_only_candidates_and_equals_the_full_refinement(monkeypatch):
     """The span maximum refines the time maximum only at grid points whose sampled one is
     within sampled_fraction of the largest: the same value as refining all 401, to the

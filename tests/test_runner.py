@@ -182,6 +182,49 @@ def test_interrupt_mid_run_leaves_complete_files_and_resumes(tmp_path):
     assert [j["cached"] for j in res.manifest["jobs"]] == [True, False, False]
 
 
+def test_the_manifest_is_rewritten_at_most_every_interval_and_kept_on_an_interrupt(
+        tmp_path, monkeypatch):
+    """The manifest is written at the start, as jobs finish at most every
+    MANIFEST_INTERVAL_S, and at the end: with an interval longer than the run, twice for
+    three jobs; with none, after every job too. An interrupt writes every job finished
+    before it, so the rerun reuses them although no write happened in between."""
+    import conductor_cli.study.runner as runner_module
+
+    writes = []
+    real = runner_module.write_json
+
+    def counted(path, obj):
+        writes.append(Path(path).name)
+        return real(path, obj)
+
+    monkeypatch.setattr(runner_module, "write_json", counted)
+    monkeypatch.setattr(runner_module.mf, "write_json", counted)
+    study = small_study()
+    monkeypatch.setattr(runner_module, "MANIFEST_INTERVAL_S", 1e9)
+    run_study(study, tmp_path / "long", jobs=1, compute=fake_compute, plot=False)
+    assert writes.count("manifest.json") == 2
+    writes.clear()
+    monkeypatch.setattr(runner_module, "MANIFEST_INTERVAL_S", 0.0)
+    run_study(study, tmp_path / "none", jobs=1, compute=fake_compute, plot=False)
+    assert writes.count("manifest.json") == 2 + len(study.points)
+    monkeypatch.setattr(runner_module, "MANIFEST_INTERVAL_S", 1e9)
+    calls = []
+
+    def interrupted(case, progress=None):
+        calls.append(case.params.dampers[0].xi_s)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return fake_compute(case)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_study(study, tmp_path / "cut", jobs=1, compute=interrupted, plot=False)
+    man = json.loads((tmp_path / "cut" / "manifest.json").read_text())
+    assert man["status"] == "interrupted"
+    assert [j["status"] for j in man["jobs"]][:2] == ["ok", "ok"]
+    res = run_study(study, tmp_path / "cut", jobs=1, compute=interrupted, plot=False)
+    assert [j["cached"] for j in res.manifest["jobs"]] == [True, True, False]
+
+
 def test_crash_while_writing_plots_keeps_outputs_whole(tmp_path, monkeypatch):
     """Synthetic compute; an exception inside savefig: no partial PNG/SVG left behind."""
     import matplotlib.figure

@@ -564,16 +564,29 @@ def compute_families(case: Case, progress: Progress | None = None) -> Families:
             from conductor_cli.engine.orbit_window import orbit_centred_case
 
             case, record = orbit_centred_case(case)
-        result = _FamilySearch(case, progress).run()
+        # an orbit window's pass may be replaced by a wider one: its span maxima (the
+        # observables' costliest part, used by no decision) wait for the pass that is kept
+        search = _FamilySearch(case, progress, defer_span=record is not None)
+        result = search.run()
         if record is not None:
             from conductor_cli.engine.orbit_window import widened_case
 
             wider = widened_case(case, result, record, DAMPER_ATTACHMENT_ERROR_MAX)
             if wider is not None:
                 case, record = wider
-                result = _FamilySearch(case, progress).run()
+                search = _FamilySearch(case, progress, defer_span=True)
+                result = search.run()
+            result = _with_span_maxima(search.problem, result)
         basis = result.basis if record is None else {**result.basis, "orbit_window": record}
         return replace(result, basis=basis, params=case.params)
+
+
+def _with_span_maxima(problem: PeriodicOrbitProblem, result: Families) -> Families:
+    """``result`` with the span maximum of every orbit that was traced without it
+    (:meth:`PeriodicOrbitProblem.with_span_maximum`)."""
+    branches = tuple(replace(b, points=tuple(problem.with_span_maximum(p) for p in b.points))
+                     for b in result.branches)
+    return replace(result, branches=branches)
 
 
 def lock_in_orbit_frequency(case: Case) -> float | None:
@@ -582,7 +595,7 @@ def lock_in_orbit_frequency(case: Case) -> float | None:
     BACKBONE_LADDERS in turn until one gives a stable orbit), without tracing: where the
     lock-in orbit vibrates. None when there is no start or no stable seed."""
     with threadpool_limits(limits=1):
-        search = _FamilySearch(case, None)
+        search = _FamilySearch(case, None, defer_span=True)  # (no span maxima needed)
         starts = lock_in_starts(case.params, search.range, search_window=search.window)
         seeds = search._ladder_seeds(starts[0]) if starts else []
         stable = [p for p, _ in seeds if p.floquet is not None and p.floquet.stable]
@@ -601,14 +614,15 @@ def search_window(omega_s_range: tuple[float, float]) -> tuple[float, float]:
 class _FamilySearch:
     """The state of one job: the problem, the branches traced and the starts tried."""
 
-    def __init__(self, case: Case, progress: Progress | None):
+    def __init__(self, case: Case, progress: Progress | None, defer_span: bool = False):
         self.case, self.progress = case, progress
         self.job_start = time.perf_counter()
         self.range = case.omega_s_range
         self.window = search_window(self.range)
         model = ConductorModel(case.params)
         self.problem = PeriodicOrbitProblem(model, case.settings,
-                                            omega_ref=lock_in_natural_frequency(case.params))
+                                            omega_ref=lock_in_natural_frequency(case.params),
+                                            defer_span=defer_span)
         self.amp_index = model.lock_in_index * self.problem.hb.K + 1
         self.branches: list[Branch] = []
         self.starts: list[StartRecord] = []

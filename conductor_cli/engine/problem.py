@@ -247,13 +247,16 @@ class PeriodicOrbitProblem:
     ``axis``: None continues in omega_s (u = [z, omega_s]); an
     :class:`conductor_cli.engine.axis.ParameterAxis` continues in a model parameter at a
     fixed omega_s (u = [z, p]; dense LU, the model rebuilt at each p). Methods taking
-    ``omega_s`` take the axis value."""
+    ``omega_s`` take the axis value. ``defer_span``: :meth:`observables` leaves the span
+    maximum out (nan) for :meth:`with_span_maximum` to add later, for a pass whose result
+    may be discarded (an orbit window's first pass, engine/orbit_window.py)."""
 
     model: ConductorModel
     settings: SolverSettings = field(default_factory=SolverSettings)
     omega_ref: float | None = None
     linear_solver: DenseLU | StructuredSchur | None = None
     axis: Any = None
+    defer_span: bool = False
 
     def __post_init__(self):
         self.settings = self.settings or SolverSettings()
@@ -536,7 +539,7 @@ class PeriodicOrbitProblem:
         strokes = trig_max_abs(C[m.iv] - m.S @ C[m.iw], H)
         if m.N == 1:
             disp = amp * 1.0  # w(xi) = w_i sin(i pi xi), one mode: max |w_i| at an antinode
-        elif not span:
+        elif not span or self.defer_span:
             disp = float("nan")
         else:
             disp = _span_maximum(C[m.iw], H, m)
@@ -549,6 +552,19 @@ class PeriodicOrbitProblem:
             amplitude_phase=float(phase),
             amplitude_sign=float(np.sign(w_at_max)),
         )
+
+    def with_span_maximum(self, p: OrbitPoint) -> OrbitPoint:
+        """``p`` with its span maximum where it was left out (nan, N > 1): the value
+        :meth:`observables` gives with ``span`` (the same function of the orbit)."""
+        obs = p.observables
+        if obs is None or not np.isnan(obs.displacement_max):
+            return p
+        m = self._model(p.omega_s)
+        if m.N == 1:
+            return p
+        C, _ = self.hb.split(p.z)
+        return replace(p, observables=replace(
+            obs, displacement_max=_span_maximum(C[m.iw], self.hb.harmonics, m)))
 
     def hopf_orbit(self, hopf) -> OrbitPoint:
         """The zero-amplitude 'orbit' at a Hopf point (hopf.HopfPoint), with multipliers

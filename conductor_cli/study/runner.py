@@ -21,11 +21,14 @@ Outputs in ``out_dir`` (each written atomically, see :mod:`conductor_cli.study.i
     branches.csv                           all points, swept keys in front of BRANCH_COLUMNS
     <study>.png, <study>.svg               frequency-amplitude plot
     manifest.json                          resolved study, version, settings, per-job status,
-                                           hashes, timings, bifurcations (updated per job)
+                                           hashes, timings, bifurcations (updated as jobs
+                                           finish, at most every MANIFEST_INTERVAL_S, and at
+                                           the end or on an interrupt)
 
 A rerun skips a job whose inputs and CSV are those of a finished entry of the previous
-manifest; ``force=True`` recomputes everything. A failing job records its reason; the others
-finish.
+manifest; ``force=True`` recomputes everything. A run killed outright (SIGKILL, power loss)
+recomputes the jobs that finished after its manifest's last update. A failing job records
+its reason; the others finish.
 """
 
 from __future__ import annotations
@@ -68,6 +71,11 @@ from conductor_cli.study.schema import Study
 
 MANIFEST = mf.MANIFEST
 MANIFEST_FORMAT = mf.MANIFEST_FORMAT
+#: the manifest is rewritten as jobs finish at most this often [s] (and at the end or on an
+#: interrupt). The whole file is written each time: the full Aster 570 envelope's is 2.2 MB
+#: (164 jobs with their branches and bifurcations), 144 ms to write, so once per job it cost
+#: the main process about 12 s of CPU beside the two workers
+MANIFEST_INTERVAL_S = 10.0
 __all__ = ["job_hash", "job_spec", "run_job", "run_study", "run_and_report", "RunResult"]
 
 
@@ -171,6 +179,7 @@ class _Run:
             read_json(self.path), self.path, self._warn))
         self.done = 0
         self.manifest: dict[str, Any] = {}
+        self.written = -float("inf")  # (time.monotonic() of the manifest's last write)
 
     def _warn(self, message: str) -> None:
         self.warnings.append(message)
@@ -203,7 +212,10 @@ class _Run:
         elif csv_path.is_file():  # a stale result of other inputs must not look current
             csv_path.unlink()
         self.done += 1
-        write_json(self.path, self.manifest)
+        now = time.monotonic()
+        if now - self.written >= MANIFEST_INTERVAL_S:
+            write_json(self.path, self.manifest)
+            self.written = now
         return entry
 
     def finish(self, plot: bool, started: float) -> list[Path]:
@@ -282,6 +294,7 @@ def _run_locked(study, out_dir, jobs, backend, scheduler, force, progress, compu
         "jobs": jobs, "backend": backend, "scheduler": scheduler, "force": force,
         "computed": len(run.todo), "cached": total - len(run.todo)}, run.warnings)
     write_json(run.path, run.manifest)
+    run.written = time.monotonic()
     for entry in run.entries:
         if entry["cached"]:
             run.done += 1
