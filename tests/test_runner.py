@@ -159,17 +159,24 @@ def test_atomic_write_leaves_no_partial_file(tmp_path, monkeypatch):
     assert cio.leftover_temp_files(tmp_path) == []
 
 
-def test_interrupt_mid_run_leaves_complete_files_and_resumes(tmp_path):
-    """Synthetic compute; Ctrl-C during the second job: only complete files, rerun resumes."""
-    study = small_study()
+def _interrupted_at(call: int):
+    """(a compute that raises KeyboardInterrupt at its ``call``-th call (Ctrl-C during that
+    job) and computes fake_compute otherwise, the list of the xi_s it was called with)."""
     calls = []
 
     def interrupted(case, progress=None):
         calls.append(case.params.dampers[0].xi_s)
-        if len(calls) == 2:
+        if len(calls) == call:
             raise KeyboardInterrupt
         return fake_compute(case)
 
+    return interrupted, calls
+
+
+def test_interrupt_mid_run_leaves_complete_files_and_resumes(tmp_path):
+    """Synthetic compute; Ctrl-C during the second job: only complete files, rerun resumes."""
+    study = small_study()
+    interrupted, calls = _interrupted_at(2)
     with pytest.raises(KeyboardInterrupt):
         run_study(study, tmp_path, jobs=1, compute=interrupted)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["manifest.json", "xi_s=0.05.csv"]
@@ -208,14 +215,7 @@ def test_the_manifest_is_rewritten_at_most_every_interval_and_kept_on_an_interru
     run_study(study, tmp_path / "none", jobs=1, compute=fake_compute, plot=False)
     assert writes.count("manifest.json") == 2 + len(study.points)
     monkeypatch.setattr(runner_module, "MANIFEST_INTERVAL_S", 1e9)
-    calls = []
-
-    def interrupted(case, progress=None):
-        calls.append(case.params.dampers[0].xi_s)
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-        return fake_compute(case)
-
+    interrupted, _ = _interrupted_at(3)
     with pytest.raises(KeyboardInterrupt):
         run_study(study, tmp_path / "cut", jobs=1, compute=interrupted, plot=False)
     man = json.loads((tmp_path / "cut" / "manifest.json").read_text())

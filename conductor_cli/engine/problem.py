@@ -407,8 +407,10 @@ class PeriodicOrbitProblem:
     def correct_arclength(self, u_pred: np.ndarray, t: np.ndarray) -> NewtonResult:
         """Newton on [F(u); t^T W^2 (u - u_pred)] = 0, plus the new unit tangent and the
         bordered-determinant sign, from the last Newton factorisation: its matrix [A; W^2 t]
-        is the tangent system's at the last iterate, which differs from the converged point
-        by less than the Newton tolerance."""
+        is the tangent system's at the iterate before the last update, which differs from
+        the converged point by less than the Newton tolerance, or, when that update was a
+        chord step (:meth:`_chord_ends`), by the update before it: the tangent is then
+        refined at the converged point (:meth:`_refined_tangent`)."""
         u, ok, it, factors, chord = self._arclength_newton(u_pred, t)
         if not ok:
             return NewtonResult(u, False, it)
