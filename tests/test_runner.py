@@ -226,16 +226,23 @@ def test_the_manifest_is_rewritten_at_most_every_interval_and_kept_on_an_interru
 
 
 def test_crash_while_writing_plots_keeps_outputs_whole(tmp_path, monkeypatch):
-    """Synthetic compute; an exception inside savefig: no partial PNG/SVG left behind."""
+    """Synthetic compute; an exception inside savefig: no partial PNG/SVG left behind, and
+    the manifest records every finished job although none was written since the start (a
+    MANIFEST_INTERVAL_S longer than the run)."""
     import matplotlib.figure
+
+    import conductor_cli.study.runner as runner_module
 
     def boom(self, fname, **kwargs):
         Path(fname).write_bytes(b"\x89PNG partial")
         raise RuntimeError("renderer crashed")
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", boom)
+    monkeypatch.setattr(runner_module, "MANIFEST_INTERVAL_S", 1e9)
     with pytest.raises(RuntimeError):
         run_study(small_study(), tmp_path, jobs=1, compute=fake_compute)
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    assert [j["status"] for j in man["jobs"]] == ["ok"] * len(small_study().points)
     assert not list(tmp_path.glob("*.png")) and not list(tmp_path.glob("*.svg"))
     assert cio.leftover_temp_files(tmp_path) == []
     for csv in tmp_path.glob("*.csv"):

@@ -256,5 +256,6 @@ def _correct_on_plane(problem, ua, t, arclength, guess):
     """Corrector on the hyperplane t^T W^2 (u - ua) = arclength, starting from guess."""
     u_pred_plane = ua + arclength * t
     return problem.correct_arclength(
-        guess + t * float(np.dot(problem.weights**2 * t, u_pred_plane - guess)), t
+        guess + t * float(np.dot(problem.weights**2 * t, u_pred_plane - guess)), t,
+        chord=False,  # (the bordered determinant's sign of the orbit itself)
     )

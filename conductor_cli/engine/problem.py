@@ -343,11 +343,10 @@ class PeriodicOrbitProblem:
                 return z, False, it
             size = float(np.linalg.norm(self.weights[:dz.size] * dz))
             if it < limit and self._chord_ends(size, prev, z):
-                it += 1
                 dz = factors.solve(-self.hb.residual(z, omega_s))
-                z = z + dz
+                z = z + dz  # (kept when not converged; only a converged one is counted)
                 if self.converged(dz, z):
-                    return z, True, it
+                    return z, True, it + 1
                 if abandon is not None and abandon(z, dz):
                     return z, False, it
             prev = size
@@ -404,14 +403,17 @@ class PeriodicOrbitProblem:
             raise np.linalg.LinAlgError("singular bordered Jacobian")
         return t / self.wnorm(t), factors.det_sign
 
-    def correct_arclength(self, u_pred: np.ndarray, t: np.ndarray) -> NewtonResult:
+    def correct_arclength(self, u_pred: np.ndarray, t: np.ndarray,
+                          chord: bool = True) -> NewtonResult:
         """Newton on [F(u); t^T W^2 (u - u_pred)] = 0, plus the new unit tangent and the
         bordered-determinant sign, from the last Newton factorisation: its matrix [A; W^2 t]
         is the tangent system's at the iterate before the last update, which differs from
         the converged point by less than the Newton tolerance, or, when that update was a
         chord step (:meth:`_chord_ends`), by the update before it: the tangent is then
-        refined at the converged point (:meth:`_refined_tangent`)."""
-        u, ok, it, factors, chord = self._arclength_newton(u_pred, t)
+        refined at the converged point (:meth:`_refined_tangent`); the determinant's sign
+        is then the one O(|du|) before it, so ``chord=False`` (the trial points of a located
+        event, whose test functions include that sign) always ends with a Newton update."""
+        u, ok, it, factors, chord = self._arclength_newton(u_pred, t, chord)
         if not ok:
             return NewtonResult(u, False, it)
         rhs = np.zeros(self.n)
@@ -435,7 +437,7 @@ class PeriodicOrbitProblem:
         dt = factors.solve(np.concatenate([At, [0.0]]))
         return None if dt is None else t0 - dt
 
-    def _arclength_newton(self, u_pred: np.ndarray, t: np.ndarray):
+    def _arclength_newton(self, u_pred: np.ndarray, t: np.ndarray, chord: bool = True):
         u = u_pred.copy()
         row = (self.weights**2 * t)[None, :]
         prev_norm = np.inf
@@ -454,13 +456,15 @@ class PeriodicOrbitProblem:
                 return u, True, it, factors, False
             if it > 2 and norm > prev_norm:  # diverging
                 return u, False, it, None, False
-            if it < self.settings.newton_max_iter and self._chord_ends(norm, prev_norm, u):
-                it += 1  # the last update by the factors at hand (_chord_ends)
+            if (chord and it < self.settings.newton_max_iter
+                    and self._chord_ends(norm, prev_norm, u)):
+                # the last update by the factors at hand (_chord_ends); kept when it does not
+                # converge, and then not counted
                 F = self.hb.residual(u[:-1], u[-1])
                 du = factors.solve(-np.concatenate([F, [float(row[0] @ (u - u_pred))]]))
                 u = u + du
                 if self.converged(du, u):
-                    return u, True, it, factors, True
+                    return u, True, it + 1, factors, True
             prev_norm = norm
         return u, False, it, None, False
 

@@ -314,6 +314,9 @@ def _run_locked(study, out_dir, jobs, backend, scheduler, force, progress, compu
     except KeyboardInterrupt:
         mf.finish(run.manifest, run.path, "interrupted", None)
         raise
+    except BaseException:  # every job recorded so far (the writes are MANIFEST_INTERVAL_S apart)
+        write_json(run.path, run.manifest)
+        raise
     return RunResult(out_dir=out_dir, manifest=run.manifest, frames=run.frames,
                      outputs=outputs)
 
