@@ -325,7 +325,8 @@ class PeriodicOrbitProblem:
         """Newton on F(z; omega_s) = 0 at fixed omega_s. Returns (z, converged, iterations).
         ``abandon(z, dz)``, called after each update that has not converged, stops the
         iteration (not converged) when it returns True: a caller's test that the iterate is
-        diverging or heading for an orbit it already has."""
+        diverging or heading for an orbit it already has. The last update may be a chord step
+        (:meth:`_chord_ends`); a converged one counts as an iteration."""
         z = z0.copy()
         limit = max_iter or self.settings.newton_max_iter
         it, prev = 0, np.inf
