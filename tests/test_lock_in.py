@@ -276,3 +276,37 @@ def test_backbone_seed_stops_keep_the_same_orbits(tmp_path, monkeypatch):
     assert with_stops and len(with_stops) == len(without)
     assert np.allclose(with_stops, without, rtol=1e-9, atol=0.0)
     assert n_with < n_without
+
+
+def test_first_stable_seed_is_the_whole_ladders_orbit(tmp_path, monkeypatch):
+    """The window probe's ladder stops at its first stable orbit (families.
+    lock_in_orbit_frequency, ``first_stable``): on the Aster 570 one-mode case the seeds it
+    keeps are the whole ladder's in the same order up to that orbit, which is the whole
+    ladder's largest stable one (the same bits: the same Newton from the same guess), and the
+    probe's frequency is that orbit's; it takes fewer Jacobian evaluations."""
+    from conductor_cli.engine.families import _FamilySearch, lock_in_orbit_frequency
+
+    path = tmp_path / "s.yaml"
+    path.write_text(ASTER_LOCK_IN)
+    case = load_study(path).case(0)
+
+    def ladder(first_stable):
+        search = _FamilySearch(case, None, defer_span=True)
+        problem = search.problem
+        ws = lock_in_starts(problem.model.params, search.range, search_window=search.window)[0]
+        calls = []
+        original = problem.residual_and_jacobian
+        monkeypatch.setattr(problem, "residual_and_jacobian",
+                            lambda *a, **k: calls.append(1) or original(*a, **k))
+        return search._ladder_seeds(ws, first_stable=first_stable), len(calls), problem
+
+    whole, n_whole, problem = ladder(False)
+    first, n_first, _ = ladder(True)
+    stable_whole = [p for p, _ in whole if p.floquet.stable]
+    stable_first = [p for p, _ in first if p.floquet.stable]
+    assert len(stable_first) == 1 and stable_whole
+    largest = max(stable_whole, key=lambda p: p.observables.amplitude)
+    assert np.array_equal(stable_first[0].z, largest.z)
+    assert {a for _, a in first} <= {a for _, a in whole}
+    assert lock_in_orbit_frequency(case) == float(problem.hb.split(largest.z)[1])
+    assert n_first < n_whole

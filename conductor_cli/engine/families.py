@@ -590,18 +590,23 @@ def _with_span_maxima(problem: PeriodicOrbitProblem, result: Families) -> Famili
 
 
 def lock_in_orbit_frequency(case: Case) -> float | None:
-    """The response frequency omega (nondimensional) of the largest stable backbone seed at
-    the first lock-in start of ``case`` (:func:`lock_in.lock_in_starts`; the ladders of
-    BACKBONE_LADDERS in turn until one gives a stable orbit), without tracing: where the
-    lock-in orbit vibrates. None when there is no start or no stable seed."""
+    """The response frequency omega (nondimensional) of the first stable backbone seed at
+    the first lock-in start of ``case`` (:func:`lock_in.lock_in_starts`; the seeds of
+    BACKBONE_LADDERS in order, stopping at the first stable orbit), without tracing: where
+    the lock-in orbit vibrates. None when there is no start or no stable seed.
+
+    Only an estimate for centring a mode window (:mod:`orbit_window`; the window is then
+    checked by the damper attachment error and widened where it is not enough). On the
+    Aster 570 envelope's 164 modes every probe's whole ladder reached one distinct orbit,
+    so the first stable seed is the orbit the whole ladder kept (docs/performance.md Sec.
+    8l); the seeds after it took 83 % of the probe's time."""
     with threadpool_limits(limits=1):
         search = _FamilySearch(case, None, defer_span=True)  # (no span maxima needed)
         starts = lock_in_starts(case.params, search.range, search_window=search.window)
-        seeds = search._ladder_seeds(starts[0]) if starts else []
+        seeds = search._ladder_seeds(starts[0], first_stable=True) if starts else []
         stable = [p for p, _ in seeds if p.floquet is not None and p.floquet.stable]
         if stable:
-            best = max(stable, key=lambda p: p.observables.amplitude)
-            return float(search.problem.hb.split(best.z)[1])
+            return float(search.problem.hb.split(stable[0].z)[1])
     return None
 
 
@@ -814,26 +819,29 @@ class _FamilySearch:
                 if self._has_stable_lock_in():
                     return
 
-    def _ladder_seeds(self, omega_s: float) -> list[tuple[OrbitPoint, float]]:
+    def _ladder_seeds(self, omega_s: float, first_stable: bool = False
+                      ) -> list[tuple[OrbitPoint, float]]:
         """The backbone seeds at omega_s of BACKBONE_LADDERS in turn, the next ladder only
-        while none so far gave a stable orbit."""
+        while none so far gave a stable orbit; with ``first_stable`` the seeds up to the
+        first stable orbit only (in ladder order: :func:`lock_in_orbit_frequency`)."""
         seeds: list[tuple[OrbitPoint, float]] = []
         for ladder in BACKBONE_LADDERS:
             if any(p.floquet is not None and p.floquet.stable for p, _ in seeds):
                 break
-            seeds += self._backbone_seeds(omega_s, ladder, seeds)
+            seeds += self._backbone_seeds(omega_s, ladder, seeds, first_stable)
         return seeds
 
     def _backbone_seeds(self, omega_s: float, ladder: Sequence[float],
-                        known: Sequence[tuple[OrbitPoint, float]] = ()
-                        ) -> list[tuple[OrbitPoint, float]]:
+                        known: Sequence[tuple[OrbitPoint, float]] = (),
+                        first_stable: bool = False) -> list[tuple[OrbitPoint, float]]:
         """The distinct orbits at the fixed shedding frequency omega_s reached from the
         backbone guesses: for each amplitude A = B / |F| of ``ladder``, the guess of
         :func:`lock_in.lock_in_orbit_guess` at the response frequency of
         :func:`lock_in.lock_in_response_frequency`, corrected by Newton at fixed omega_s
         (amplitude free). Kept: converged, lock-in amplitude above 1e-6 (not the trivial
         state) and not within 1e-6 relative of an orbit already kept (or of ``known``).
-        Stable ones first; with the seed amplitude A."""
+        Stable ones first; with the seed amplitude A. ``first_stable``: the ladder stops at
+        the first stable orbit kept."""
         problem, F = self.problem, self.problem.model.params.F
         if F == 0:
             return []
@@ -855,6 +863,9 @@ class _FamilySearch:
                                   for p, _ in (*known, *found)):
                 continue
             found.append((problem.make_point(np.concatenate([z, [omega_s]])), amplitude))
+            fl = found[-1][0].floquet
+            if first_stable and fl is not None and fl.stable:
+                break
         return sorted(found, key=lambda s: not (s[0].floquet is not None
                                                 and s[0].floquet.stable))
 
