@@ -386,7 +386,8 @@ def test_time_integration_start_is_deduplicated_and_starts_hopf_free_ranges():
 @pytest.mark.xdist_group("test_continuation")
 def test_branch_returning_to_zero_amplitude_ends_at_its_hopf_point(default_families):
     """The wake family traced backwards from a middle point comes back to the Hopf point it
-    was born at: status hopf_end, a final zero-amplitude 'hopf' row at that Hopf point."""
+    was born at: status hopf_end, a final zero-amplitude 'hopf' row at that Hopf point, the
+    amplitudes of the last regular points falling towards it."""
     from conductor_cli.engine.branch import trace_branch
 
     params, fams, _ = default_families
@@ -400,9 +401,11 @@ def test_branch_returning_to_zero_amplitude_ends_at_its_hopf_point(default_famil
     born = wake.data.iloc[0]
     assert end.omega_s == pytest.approx(born["omega_s"], rel=1e-10)
     assert end.omega == pytest.approx(born["omega"], rel=1e-10)
-    # the amplitudes decrease towards it
+    # the amplitudes decrease towards it: the last four regular points fall to the Hopf row
+    # (how near the last one lies to the Hopf point is the step control's choice)
     amps = branch.data["amplitude"].to_numpy()
-    assert amps[-2] < amps[0] and amps[-2] < 2 * problem.settings.hopf_amplitude
+    assert np.all(np.diff(amps[-5:]) < 0)
+    assert amps[-2] < amps[0]
 
 
 def test_progress_reports_every_point_from_the_stepper():
@@ -535,3 +538,91 @@ def test_chord_last_update_gives_the_newton_orbit_with_fewer_jacobians(default_f
             assert problem.orbit_norm(z1 - z2) <= 1e-12 * problem.orbit_norm(z1)
     assert sum(ok for _, _, _, ok, *_ in plain) >= len(points) - 1
     assert chord_jacobians < plain_jacobians
+
+
+def test_first_update_chord_from_a_close_guess(default_families, monkeypatch):
+    """A corrector whose first update is below sqrt(newton_tol) of the orbit ends with a
+    chord step after it (PeriodicOrbitProblem._chord_ends with no update before): from a
+    guess 1e-7 (relative) off the orbit of each step, on the step's hyperplane, one
+    Jacobian instead of two, the orbit to 1e-12, the tangent to 1e-10 and the bordered
+    determinant's sign as full Newton's from that guess (CHORD_MARGIN = 0), and the orbit
+    within the Newton tolerance of the step's from the tangent predictor."""
+    import conductor_cli.engine.harmonic_balance as hb_module
+    import conductor_cli.engine.problem as problem_module
+
+    calls = {"jacobian": 0}
+    full = hb_module.HarmonicBalance.residual_and_jacobian
+
+    def counted(self, *args):
+        calls["jacobian"] += 1
+        return full(self, *args)
+
+    monkeypatch.setattr(hb_module.HarmonicBalance, "residual_and_jacobian", counted)
+    params, families, _ = default_families
+    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
+    points = [p for p in families["lock-in"].points if p.tangent is not None and p.regular][::8]
+    rng = np.random.default_rng(7)
+    monkeypatch.setattr(problem_module, "CHORD_MARGIN", 0.0)
+    exact = [problem.correct_arclength(p.u + 0.05 * p.tangent, p.tangent) for p in points]
+    guesses = []
+    for p, res in zip(points, exact, strict=True):
+        assert res.converged
+        w2t = problem.weights**2 * p.tangent
+        d = rng.standard_normal(res.u.size) / problem.weights
+        d -= p.tangent * float(w2t @ d)  # on the hyperplane
+        guesses.append(res.u + 1e-7 * problem.wnorm(res.u) / problem.wnorm(d) * d)
+
+    def corrected(margin):
+        monkeypatch.setattr(problem_module, "CHORD_MARGIN", margin)
+        calls["jacobian"] = 0
+        out = [problem.correct_arclength(g, p.tangent) for g, p in zip(guesses, points,
+                                                                        strict=True)]
+        return out, calls["jacobian"]
+
+    plain, n_plain = corrected(0.0)
+    chord, n_chord = corrected(1.0)
+    assert n_plain == 2 * len(points) and n_chord == len(points)
+    for a, b, e in zip(plain, chord, exact, strict=True):
+        assert a.converged and b.converged and a.iterations == b.iterations == 2
+        assert problem.wnorm(b.u - a.u) <= 1e-12 * problem.wnorm(a.u)
+        assert problem.wnorm(b.u - e.u) <= 2 * problem.settings.newton_tol * problem.wnorm(e.u)
+        assert problem.wnorm(b.tangent - a.tangent) <= 1e-10
+        assert b.bordered_sign == a.bordered_sign
+
+
+@pytest.mark.parametrize("previous, order", [(0, 2), (1, 3), (2, 4)])
+def test_predictor_guess_error_converges_at_its_order(previous, order):
+    """stepper.predictor_guess on a smooth curve (a helix in a weighted norm, the previous
+    points a step h and 2h behind): the distance from the guess to where the curve meets the
+    step's hyperplane falls as h^(m+2) with m previous points (m = 0: the tangent
+    predictor), fitted over h = 0.2 ... 0.025."""
+    from types import SimpleNamespace
+
+    from scipy.optimize import brentq
+
+    from conductor_cli.engine.stepper import predictor_guess
+
+    weights = np.array([1.0, 2.0, 0.5, 1.5])
+    problem = SimpleNamespace(weights=weights)
+
+    def curve(s):
+        return np.array([np.cos(s), np.sin(s), 0.3 * s + 0.1 * s**2, np.sin(2.0 * s) / 3.0])
+
+    def wnorm(v):
+        return float(np.linalg.norm(weights * v))
+
+    u = curve(0.0)
+    d = (curve(1e-6) - curve(-1e-6)) / 2e-6
+    t = d / wnorm(d)
+    w2t = weights**2 * t
+    errors, hs = [], np.array([0.2, 0.1, 0.05, 0.025])
+    for h in hs:
+        before = tuple(curve(-k * h) for k in range(1, previous + 1))
+        ds = h * wnorm(d)
+        s_star = brentq(lambda s, ds=ds: float(w2t @ (curve(s) - u)) - ds, 0.0, 3.0 * h,
+                        xtol=1e-15, rtol=1e-15)
+        guess = predictor_guess(problem, u, t, before, ds)
+        assert abs(float(w2t @ (guess - u)) - ds) <= 1e-12  # on the hyperplane
+        errors.append(wnorm(guess - curve(s_star)))
+    slope = np.polyfit(np.log(hs), np.log(errors), 1)[0]
+    assert abs(slope - order) < 0.25, (slope, errors)

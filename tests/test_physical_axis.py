@@ -77,8 +77,10 @@ def test_x_s_continuation_equals_the_xi_s_continuation_point_by_point():
     for a, b in zip(xi, xs, strict=True):
         assert list(b.data.columns[:3]) == ["branch", "family", X_LENS.key]
         assert len(a.data) == len(b.data)
-        np.testing.assert_allclose(b.data[X_LENS.key] / L, a.data["xi_s"], rtol=1e-10)
-        np.testing.assert_allclose(b.data["amplitude"], a.data["amplitude"], rtol=1e-10)
+        # each orbit is within newton_tol (relative) of the exact one: two runs, 2 tol apart
+        tol = 2 * SETTINGS.newton_tol
+        np.testing.assert_allclose(b.data[X_LENS.key] / L, a.data["xi_s"], rtol=tol)
+        np.testing.assert_allclose(b.data["amplitude"], a.data["amplitude"], rtol=tol)
 
 
 def test_tension_continuation_orbit_equals_a_fresh_omega_s_run():

@@ -356,14 +356,19 @@ class PeriodicOrbitProblem:
     def _chord_ends(self, size: float, prev: float, z: np.ndarray) -> bool:
         """True when Newton's next update is predicted below CHORD_MARGIN times the
         tolerance: with quadratic convergence e_{k+1} ~ e_k^2 / e_{k-1} * (e_k / e_{k-1}),
-        from the last two update sizes (weighted norm). The last update is then done with
-        the factors already at hand (a chord step: the residual at the new iterate, no new
-        Jacobian or factorisation), and accepted only by :meth:`converged` like any update;
-        it differs from the Newton update by O(e_k e_{k+1}), below the rounding of the
-        iterate. Not for a parameter axis (its residual comes with its Jacobian)."""
-        if self.axis is not None or not (size < prev < np.inf):
+        from the last two update sizes (weighted norm); after the first update (``prev``
+        infinite) e_2 ~ e_1^2 / |z|, the constant of that quadratic convergence measured
+        0.8-1.25 relative to the orbit on the Aster 570 envelope's steps. The last update
+        is then done with the factors already at hand (a chord step: the residual at the new
+        iterate, no new Jacobian or factorisation), and accepted only by :meth:`converged`
+        like any update; it differs from the Newton update by O(e_k e_{k+1}), below the
+        rounding of the iterate. Not for a parameter axis (its residual comes with its
+        Jacobian)."""
+        if self.axis is not None or not size < prev:
             return False
         orbit = self.orbit_norm(z)
+        if prev == np.inf:
+            return size**2 <= CHORD_MARGIN * self.settings.newton_tol * orbit**2
         return size**3 / prev**2 <= CHORD_MARGIN * self.settings.newton_tol * orbit
 
     def orbit_norm(self, z: np.ndarray) -> float:

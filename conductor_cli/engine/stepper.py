@@ -105,14 +105,51 @@ class _Step:
     rejected: bool
 
 
-def _step(problem: PeriodicOrbitProblem, prev: OrbitPoint, ds: float) -> _Step | None:
-    """One predictor-corrector step from ``prev``, halving ds on failure or on a tangent
-    turning by more than ``max_turn_degrees``; None when ds reached ``step_min``."""
+def predictor_guess(problem: PeriodicOrbitProblem, u: np.ndarray, t: np.ndarray,
+                    before: tuple[np.ndarray, ...], ds: float) -> np.ndarray:
+    """The corrector's first iterate on the step's hyperplane t^T W^2 (v - u) = ds: the
+    polynomial through the previous points ``before`` (the last one nearest), u and its unit
+    tangent t (weighted norm W),
+
+        v(s) = u + s t + sum_{k=2}^{m+1} c_k s^k,    v(-s_i) = before_i,
+        s_i = t^T W^2 (u - before_i)      (the previous points' distances along t),
+
+    with m = len(before) (at most two: a cubic), at s = ds, moved along t back onto the
+    hyperplane. The tangent predictor u + ds t errs by O(ds^2), this guess by O(ds^(m+2)):
+    on the Aster 570 envelope's branches (j = 30, 60, 100, 140) the cubic's median error is
+    300-600 times below the tangent predictor's, 1.6e-7 to 8.4e-6 of the orbit (docs/
+    performance.md Sec. 8l). The hyperplane, and so the corrected point, is the tangent
+    predictor's; only Newton's start differs. No previous point, or one not behind u along
+    t: the tangent predictor."""
+    v = u + ds * t
+    w2t = problem.weights**2 * t
+    back = [(b, float(w2t @ (u - b))) for b in before]
+    back = back[: next((i for i, (_, sb) in enumerate(back) if not sb > 0.0), len(back))]
+    if not back:
+        return v
+    m = len(back)
+    powers = np.arange(2, m + 2)
+    lhs = np.array([(-sb) ** powers for _, sb in back])  # (m, m)
+    rhs = np.stack([b - u + sb * t for b, sb in back])  # (m, n)
+    try:
+        coef = np.linalg.solve(lhs, rhs)
+    except np.linalg.LinAlgError:
+        return v
+    v = v + (ds ** powers) @ coef
+    return v + t * (ds - float(w2t @ (v - u)))
+
+
+def _step(problem: PeriodicOrbitProblem, prev: OrbitPoint, ds: float,
+          before: tuple[np.ndarray, ...] = ()) -> _Step | None:
+    """One predictor-corrector step from ``prev`` (Newton from :func:`predictor_guess` with
+    the points ``before`` it), halving ds on failure or on a tangent turning by more than
+    ``max_turn_degrees``; None when ds reached ``step_min``."""
     s = problem.settings
     max_turn = np.cos(np.deg2rad(s.max_turn_degrees))
     rejected = False
     while True:
-        res = problem.correct_arclength(prev.u + ds * prev.tangent, prev.tangent)
+        res = problem.correct_arclength(predictor_guess(problem, prev.u, prev.tangent, before,
+                                                        ds), prev.tangent)
         if res.converged:
             turn = float(np.dot(problem.weights**2 * res.tangent, prev.tangent))
             if turn >= max_turn or ds <= s.step_min * 1.0001:
@@ -196,10 +233,11 @@ def continue_periodic_orbits(
         yielded += 1
         report(yielded, start.omega_s)
     prev, count, ds = start, 1, s.step_initial
+    before: tuple[np.ndarray, ...] = ()  # the regular points before prev, the last first
     while True:
         if count >= max_points:
             return StepperEnd(BranchStatus.MAX_POINTS, f"reached max_points={max_points}")
-        step = _step(problem, prev, ds)
+        step = _step(problem, prev, ds, before)
         if step is None:
             return StepperEnd(BranchStatus.STEP_MIN, (
                 f"corrector failed at omega_s={prev.omega_s:.8g} with step at its minimum "
@@ -273,7 +311,7 @@ def continue_periodic_orbits(
             count += 1
         else:
             count += 1
-        prev = new
+        before, prev = (prev.u, *before[:1]), new
         ds = _next_step_size(problem, step, inside)
 
 
