@@ -326,19 +326,22 @@ def _write(ctx, name: str, text: str) -> None:
 
 
 def _mode_frames(ctx) -> dict[int, pd.DataFrame]:
-    """Each finished mode's frame (as its CSV reads back), keyed by j."""
+    """Each finished mode's frame (the values as the CSVs have them), keyed by j: the rows of
+    branches.csv as written (``ctx.combined_text``, the same formatted values as each mode's
+    CSV) read back once and split by mode, or, without that text, each frame formatted and
+    read back."""
     import io
 
     from conductor_cli.study.io import read_branches_csv
 
-    out = {}
-    for frame in ctx.frames:
-        if not len(frame):
-            continue
-        back = read_branches_csv(io.StringIO(csv_text(frame)))  # values as the CSV has them
-        out[int(back["lock_in_mode"].iloc[0])] = prepare_mode_frame(back,
-                                                                    ctx.study.engineering)
-    return out
+    if ctx.combined_text:
+        table = read_branches_csv(io.StringIO(ctx.combined_text))
+        parts = ((int(j), part.reset_index(drop=True))
+                 for j, part in table.groupby("lock_in_mode", sort=False))
+    else:
+        parts = ((int(f["lock_in_mode"].iloc[0]), read_branches_csv(io.StringIO(csv_text(f))))
+                 for f in ctx.frames if len(f))
+    return {j: prepare_mode_frame(frame, ctx.study.engineering) for j, frame in parts}
 
 
 def envelope_summary(study, table, frames, entries, damage, bins, notes) -> dict[str, Any]:
