@@ -626,3 +626,22 @@ def test_predictor_guess_error_converges_at_its_order(previous, order):
         errors.append(wnorm(guess - curve(s_star)))
     slope = np.polyfit(np.log(hs), np.log(errors), 1)[0]
     assert abs(slope - order) < 0.25, (slope, errors)
+
+
+def test_step_falls_back_to_the_tangent_predictor(default_families, monkeypatch):
+    """Where the corrector fails from the polynomial guess (here a guess thrown far off),
+    the step is corrected from the tangent predictor on the same hyperplane before its size
+    is halved: the same orbit and step size as with the tangent predictor alone."""
+    import conductor_cli.engine.stepper as stepper
+
+    params, families, _ = default_families
+    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
+    points = [p for p in families["lock-in"].points if p.tangent is not None and p.regular]
+    prev, before = points[10], (points[9].u, points[8].u)
+    plain = stepper._step(problem, prev, 0.05)
+    monkeypatch.setattr(stepper, "predictor_guess",
+                        lambda problem, u, t, before, ds: u + ds * t + 1e3 * np.abs(u))
+    fallen = stepper._step(problem, prev, 0.05, before)
+    assert plain is not None and fallen is not None
+    assert fallen.ds == plain.ds and not fallen.rejected
+    assert problem.wnorm(fallen.result.u - plain.result.u) <= 1e-12 * problem.wnorm(plain.result.u)

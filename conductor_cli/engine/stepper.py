@@ -119,12 +119,18 @@ def predictor_guess(problem: PeriodicOrbitProblem, u: np.ndarray, t: np.ndarray,
     on the Aster 570 envelope's branches (j = 30, 60, 100, 140) the cubic's median error is
     300-600 times below the tangent predictor's, 1.6e-7 to 8.4e-6 of the orbit (docs/
     performance.md Sec. 8l). The hyperplane, and so the corrected point, is the tangent
-    predictor's; only Newton's start differs. No previous point, or one not behind u along
-    t: the tangent predictor."""
+    predictor's; only Newton's start differs. The previous points are used while each lies
+    further behind u along t than the one before (a sharp turn ends the list); none: the
+    tangent predictor."""
     v = u + ds * t
     w2t = problem.weights**2 * t
-    back = [(b, float(w2t @ (u - b))) for b in before]
-    back = back[: next((i for i, (_, sb) in enumerate(back) if not sb > 0.0), len(back))]
+    back, last = [], 0.0
+    for b in before:
+        sb = float(w2t @ (u - b))
+        if not sb > last:
+            break
+        back.append((b, sb))
+        last = sb
     if not back:
         return v
     m = len(back)
@@ -142,14 +148,17 @@ def predictor_guess(problem: PeriodicOrbitProblem, u: np.ndarray, t: np.ndarray,
 def _step(problem: PeriodicOrbitProblem, prev: OrbitPoint, ds: float,
           before: tuple[np.ndarray, ...] = ()) -> _Step | None:
     """One predictor-corrector step from ``prev`` (Newton from :func:`predictor_guess` with
-    the points ``before`` it), halving ds on failure or on a tangent turning by more than
-    ``max_turn_degrees``; None when ds reached ``step_min``."""
+    the points ``before`` it, and from the tangent predictor when that fails), halving ds on
+    failure or on a tangent turning by more than ``max_turn_degrees``; None when ds reached
+    ``step_min``."""
     s = problem.settings
     max_turn = np.cos(np.deg2rad(s.max_turn_degrees))
     rejected = False
     while True:
         res = problem.correct_arclength(predictor_guess(problem, prev.u, prev.tangent, before,
                                                         ds), prev.tangent)
+        if not res.converged and before:  # (the same hyperplane from the tangent predictor)
+            res = problem.correct_arclength(prev.u + ds * prev.tangent, prev.tangent)
         if res.converged:
             turn = float(np.dot(problem.weights**2 * res.tangent, prev.tangent))
             if turn >= max_turn or ds <= s.step_min * 1.0001:
