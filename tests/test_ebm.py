@@ -422,3 +422,40 @@ def test_attachment_name_is_checked():
     with pytest.raises(ParameterError, match="ebm.attachment"):
         parse_ebm_block({"attachment": "rigid"})
     assert parse_ebm_block({"attachment": "compliant"}).attachment == "compliant"
+
+
+@pytest.mark.parametrize("dampers", [(), (DAMPER,),
+                                     (DAMPER, EbmDamper(x_d=1.4, M_c=0.5, M_d=1.2, K=2.0e4,
+                                                        K3=3.0e7, C_d=60.0))],
+                         ids=["bare", "one", "two_cubic"])
+@pytest.mark.parametrize("name", ["noiseux", "pdm"])
+def test_vectorised_balance_equals_one_frequency_at_a_time(name, dampers):
+    """balance_amplitudes (every frequency at once, Illinois regula falsi) against
+    balance_amplitude (brentq, one frequency at a time) over 6-42 Hz, the Aster 570
+    envelope's band: the same frequencies without a balance, and the roots within four
+    times brentq's tolerance of each other (each within twice it of the root); with a
+    self-damping too weak for a balance of the bare span, nan at the same frequencies (all
+    of them for the bare span)."""
+    from conductor_cli.model.ebm import (
+        BALANCE_RTOL,
+        BALANCE_XTOL,
+        balance_amplitude,
+        balance_amplitudes,
+    )
+
+    law = self_damping_law(name, ASTER)
+    wind = WIND_POWER_LAWS["cigre"]
+    f = np.linspace(6.0, 42.0, 61)
+    one = np.array([balance_amplitude(fi, SPAN, wind, law, dampers) for fi in f])
+    every = balance_amplitudes(f, SPAN, wind, law, dampers)
+    assert np.array_equal(np.isnan(one), np.isnan(every)) and np.isfinite(one).sum() > 50
+    ok = np.isfinite(one)
+    assert np.all(np.abs(every[ok] - one[ok]) <= 4.0 * (BALANCE_XTOL + BALANCE_RTOL * one[ok]))
+    weak = SelfDampingLaw("weak", k=1e-30, l=2.0, m=5.0, n=2.0, source="test")
+    one = np.array([balance_amplitude(fi, SPAN, _power_wind(5.0, 1), weak, dampers)
+                    for fi in f[:5]])
+    every = balance_amplitudes(f[:5], SPAN, _power_wind(5.0, 1), weak, dampers)
+    assert np.array_equal(np.isnan(one), np.isnan(every))
+    assert np.all(np.isnan(every)) or dampers
+    ok = np.isfinite(one)
+    assert np.all(np.abs(every[ok] - one[ok]) <= 4.0 * (BALANCE_XTOL + BALANCE_RTOL * one[ok]))

@@ -123,7 +123,8 @@ def _transfer(omega: float, d: EbmDamper, K_eq: float) -> complex:
 
 
 def damper_stroke(omega: float, d: EbmDamper, attachment_amplitude):
-    """Stroke amplitude |R| [m] for attachment amplitude |W| [m] (vectorised over |W|).
+    """Stroke amplitude |R| [m] for attachment amplitude |W| [m] (vectorised over |W|, and
+    over omega broadcast with it).
 
     The cubic spring is equivalent-linearised, K_eq = K + 3/4 K3 |R|^2 (first harmonic of
     K3 R^3), so |R| = |W| |H(K_eq)| with H the transfer of :func:`_transfer`. With s = |R|^2,
@@ -138,11 +139,13 @@ def damper_stroke(omega: float, d: EbmDamper, attachment_amplitude):
     w = np.abs(np.asarray(attachment_amplitude, dtype=float))
     if d.K3 == 0.0:
         return w * abs(_transfer(omega, d, d.K))
-    a = d.K - omega**2 * d.M_d
+    omega_b, w_b = np.broadcast_arrays(np.asarray(omega, dtype=float), w)  # (omega may be
+    omega_f = np.atleast_1d(omega_b).ravel()                               # an array too)
+    a = d.K - omega_f**2 * d.M_d
     b = 0.75 * d.K3
-    c = omega * d.C_d
-    q = omega**4 * d.M_d**2
-    flat = np.atleast_1d(w).ravel()
+    c = omega_f * d.C_d
+    q = omega_f**4 * d.M_d**2
+    flat = np.atleast_1d(w_b).ravel()
     p2, p1 = 2.0 * a / b, (a * a + c * c) / (b * b)
     p0 = -q * flat**2 / (b * b)
     companion = np.zeros((flat.size, 3, 3))  # of the monic s^3 + p2 s^2 + p1 s + p0
@@ -160,8 +163,8 @@ def damper_stroke(omega: float, d: EbmDamper, attachment_amplitude):
         h = ((s_root + p2) * s_root + p1) * s_root + p0
         dh = (3.0 * s_root + 2.0 * p2) * s_root + p1
         s_root = np.where(dh > 0, s_root - h / np.where(dh > 0, dh, 1.0), s_root)
-    out = np.sqrt(np.maximum(s_root, 0.0)).reshape(np.shape(w))
-    return out if np.ndim(attachment_amplitude) else float(out)
+    out = np.sqrt(np.maximum(s_root, 0.0)).reshape(np.shape(w_b))
+    return out if np.ndim(out) else float(out)
 
 
 def damper_impedance(omega: float, d: EbmDamper, stroke=None):
@@ -241,6 +244,16 @@ def damper_power(y_max, f: float, span: EbmSpan, d: EbmDamper):
     return out if np.ndim(y_max) else float(out)
 
 
+def _damper_power_grid(y_max, f, span: EbmSpan, d: EbmDamper) -> np.ndarray:
+    """:func:`damper_power` at amplitudes ``y_max`` [m] and frequencies ``f`` [Hz] broadcast
+    together (:func:`balance_amplitudes`): the same formula, vectorised over f as well."""
+    f = np.asarray(f, dtype=float)
+    omega = 2.0 * math.pi * f
+    w = np.asarray(y_max, dtype=float) * np.abs(np.sin(wavenumber(f, span) * d.x_d))
+    stroke = damper_stroke(omega, d, w) if d.K3 > 0 else None
+    return 0.5 * np.real(damper_impedance(omega, d, stroke)) * (omega * w) ** 2
+
+
 @dataclass(frozen=True)
 class EbmResult:
     """The balance at each frequency (arrays of equal length; powers in W for the span)."""
@@ -310,8 +323,61 @@ def balance_amplitude(f, span, wind_law, damping, dampers=(), y_over_d_search_ma
     if change.size == 0:
         return math.nan
     i = change[0]
-    return brentq(lambda v: float(net(np.array([v]))[0]), y[i], y[i + 1], xtol=1e-14,
-                  rtol=1e-12)
+    return brentq(lambda v: float(net(np.array([v]))[0]), y[i], y[i + 1], xtol=BALANCE_XTOL,
+                  rtol=BALANCE_RTOL)
+
+
+#: the tolerances of the balance's root (brentq's in :func:`balance_amplitude`, the bracket's
+#: half width in :func:`balance_amplitudes`): [m] and relative
+BALANCE_XTOL, BALANCE_RTOL = 1e-14, 1e-12
+
+
+def balance_amplitudes(frequencies, span, wind_law, damping, dampers=(),
+                       y_over_d_search_max=2.0, grid_points=400) -> np.ndarray:
+    """:func:`balance_amplitude` with the free-wave attachment at every frequency at once:
+    the same logarithmic grid and first + to - sign change of the net input, all brackets
+    then refined together by Illinois regula falsi (the end kept twice in a row has its value
+    halved; bisection where the secant leaves the bracket) until the bracket is within
+    2 (BALANCE_XTOL + BALANCE_RTOL y): the root to brentq's tolerance (the two agree to
+    ~1e-12 relative, tests/test_ebm.py). nan where there is no balance."""
+    f = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    y = span.D * np.geomspace(1e-5, y_over_d_search_max, grid_points)
+
+    def net(yy, ff):
+        out = span.L * wind_law.power_per_length(yy, ff, span.D) - span.L * np.asarray(
+            damping.power_per_length(yy, ff, span.T), dtype=float)
+        for d in dampers:
+            out = out - _damper_power_grid(yy, ff, span, d)
+        return out
+
+    g = net(y[None, :], f[:, None])
+    change = (g[:, :-1] > 0) & (g[:, 1:] <= 0)
+    rows = np.nonzero(change.any(axis=1))[0]
+    out = np.full(f.size, np.nan)
+    i = np.argmax(change[rows], axis=1)
+    lo, hi, f_lo, f_hi = y[i], y[i + 1], g[rows, i], g[rows, i + 1]
+    x, ff, side = hi.copy(), f[rows], np.zeros(rows.size)
+    active = f_hi != 0.0  # (an exact zero at the grid point is the root)
+    for _ in range(200):
+        if not active.any():
+            break
+        a = np.nonzero(active)[0]
+        width = hi[a] - lo[a]
+        xa = hi[a] - f_hi[a] * width / (f_hi[a] - f_lo[a])
+        inside = np.isfinite(xa) & (xa > lo[a]) & (xa < hi[a])
+        xa = np.where(inside, xa, lo[a] + 0.5 * width)
+        fx = net(xa, ff[a])
+        up = fx > 0.0
+        lo[a], f_lo[a] = np.where(up, xa, lo[a]), np.where(up, fx, f_lo[a])
+        hi[a], f_hi[a] = np.where(up, hi[a], xa), np.where(up, f_hi[a], fx)
+        f_hi[a] = np.where(up & (side[a] > 0), 0.5 * f_hi[a], f_hi[a])
+        f_lo[a] = np.where(~up & (side[a] < 0), 0.5 * f_lo[a], f_lo[a])
+        side[a] = np.where(up, 1.0, -1.0)
+        x[a] = xa
+        done = (fx == 0.0) | (hi[a] - lo[a] <= 2.0 * (BALANCE_XTOL + BALANCE_RTOL * xa))
+        active[a[done]] = False
+    out[rows] = x
+    return out
 
 
 def solve_ebm(frequencies, span: EbmSpan, wind_law: WindPowerLaw, damping: SelfDamping,
@@ -323,9 +389,12 @@ def solve_ebm(frequencies, span: EbmSpan, wind_law: WindPowerLaw, damping: SelfD
     f = np.atleast_1d(np.asarray(frequencies, dtype=float))
     if np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise ParameterError("frequencies", "must be finite and > 0 Hz")
-    y_max = np.array([balance_amplitude(fi, span, wind_law, damping, dampers,
-                                        y_over_d_search_max, attachment=attachment)
-                      for fi in f])
+    if attachment == "free_wave":  # every frequency at once (the same balance)
+        y_max = balance_amplitudes(f, span, wind_law, damping, dampers, y_over_d_search_max)
+    else:
+        y_max = np.array([balance_amplitude(fi, span, wind_law, damping, dampers,
+                                            y_over_d_search_max, attachment=attachment)
+                          for fi in f])
     pw, psd, pd = (np.full_like(f, np.nan) for _ in range(3))
     statuses = []
     for i, (fi, yi) in enumerate(zip(f, y_max, strict=True)):
@@ -359,6 +428,7 @@ __all__ = [
     "EbmStatus",
     "attachment_receptance",
     "balance_amplitude",
+    "balance_amplitudes",
     "damper_impedance",
     "damper_power",
     "damper_stroke",
