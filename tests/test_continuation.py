@@ -489,18 +489,10 @@ def test_magnus_monodromy_in_chunks_equals_the_whole_period(monkeypatch):
     assert np.max(np.abs(chunked - whole)) < 1e-12 * np.max(np.abs(whole))
 
 
-@pytest.mark.xdist_group("test_continuation")
-def test_chord_last_update_gives_the_newton_orbit_with_fewer_jacobians(default_families,
-                                                                        monkeypatch):
-    """The corrector's last update by the factors at hand (PeriodicOrbitProblem._chord_ends):
-    along a default branch, every arclength step and every fixed-omega_s correction
-    converges (or not) as full Newton does (CHORD_MARGIN = 0 turns the chord off), within
-    1e-12 of the orbit's size, in the same number of iterations, with the same tangent to
-    1e-10 (refined at the new orbit: from the older factors alone it is 1e-6 off, which
-    moved a located fold by 1e-6) and the same bordered-determinant sign, and with fewer
-    Jacobians."""
+def _counted_chord_setup(default_families, monkeypatch):
+    """(a counter of harmonic-balance Jacobians, the default problem, every 8th regular
+    point of the default lock-in branch) for the chord-step tests."""
     import conductor_cli.engine.harmonic_balance as hb_module
-    import conductor_cli.engine.problem as problem_module
 
     calls = {"jacobian": 0}
     full = hb_module.HarmonicBalance.residual_and_jacobian
@@ -513,6 +505,22 @@ def test_chord_last_update_gives_the_newton_orbit_with_fewer_jacobians(default_f
     params, families, _ = default_families
     problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
     points = [p for p in families["lock-in"].points if p.tangent is not None and p.regular][::8]
+    return calls, problem, points
+
+
+@pytest.mark.xdist_group("test_continuation")
+def test_chord_last_update_gives_the_newton_orbit_with_fewer_jacobians(default_families,
+                                                                        monkeypatch):
+    """The corrector's last update by the factors at hand (PeriodicOrbitProblem._chord_ends):
+    along a default branch, every arclength step and every fixed-omega_s correction
+    converges (or not) as full Newton does (CHORD_MARGIN = 0 turns the chord off), within
+    1e-12 of the orbit's size, in the same number of iterations, with the same tangent to
+    1e-10 (refined at the new orbit: from the older factors alone it is 1e-6 off, which
+    moved a located fold by 1e-6) and the same bordered-determinant sign, and with fewer
+    Jacobians."""
+    import conductor_cli.engine.problem as problem_module
+
+    calls, problem, points = _counted_chord_setup(default_families, monkeypatch)
     assert len(points) >= 5
 
     def corrected(margin):
@@ -540,6 +548,7 @@ def test_chord_last_update_gives_the_newton_orbit_with_fewer_jacobians(default_f
     assert chord_jacobians < plain_jacobians
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_first_update_chord_from_a_close_guess(default_families, monkeypatch):
     """A corrector whose first update is below sqrt(newton_tol) of the orbit ends with a
     chord step after it (PeriodicOrbitProblem._chord_ends with no update before): from a
@@ -547,20 +556,9 @@ def test_first_update_chord_from_a_close_guess(default_families, monkeypatch):
     Jacobian instead of two, the orbit to 1e-12, the tangent to 1e-10 and the bordered
     determinant's sign as full Newton's from that guess (CHORD_MARGIN = 0), and the orbit
     within the Newton tolerance of the step's from the tangent predictor."""
-    import conductor_cli.engine.harmonic_balance as hb_module
     import conductor_cli.engine.problem as problem_module
 
-    calls = {"jacobian": 0}
-    full = hb_module.HarmonicBalance.residual_and_jacobian
-
-    def counted(self, *args):
-        calls["jacobian"] += 1
-        return full(self, *args)
-
-    monkeypatch.setattr(hb_module.HarmonicBalance, "residual_and_jacobian", counted)
-    params, families, _ = default_families
-    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
-    points = [p for p in families["lock-in"].points if p.tangent is not None and p.regular][::8]
+    calls, problem, points = _counted_chord_setup(default_families, monkeypatch)
     rng = np.random.default_rng(7)
     monkeypatch.setattr(problem_module, "CHORD_MARGIN", 0.0)
     exact = [problem.correct_arclength(p.u + 0.05 * p.tangent, p.tangent) for p in points]
@@ -628,6 +626,7 @@ def test_predictor_guess_error_converges_at_its_order(previous, order):
     assert abs(slope - order) < 0.25, (slope, errors)
 
 
+@pytest.mark.xdist_group("test_continuation")
 def test_step_falls_back_to_the_tangent_predictor(default_families, monkeypatch):
     """Where the corrector fails from the polynomial guess (here a guess thrown far off),
     the step is corrected from the tangent predictor on the same hyperplane before its size
