@@ -644,3 +644,23 @@ def test_step_falls_back_to_the_tangent_predictor(default_families, monkeypatch)
     assert plain is not None and fallen is not None
     assert fallen.ds == plain.ds and not fallen.rejected
     assert problem.wnorm(fallen.result.u - plain.result.u) <= 1e-12 * problem.wnorm(plain.result.u)
+
+
+def test_predictor_guess_keeps_the_tangent_predictor_for_a_wild_fit():
+    """A previous point far off the tangent (here 10 step lengths to the side) would put the
+    polynomial guess more than ds / 2 from the tangent predictor: the tangent predictor is
+    returned as it is; so is it for a previous point that is not behind u."""
+    from types import SimpleNamespace
+
+    from conductor_cli.engine.stepper import predictor_guess
+
+    problem = SimpleNamespace(weights=np.ones(3))
+    u, t, ds = np.zeros(3), np.array([1.0, 0.0, 0.0]), 0.1
+    lin = u + ds * t
+    wild = (u - ds * t + np.array([0.0, 10 * ds, 0.0]),)
+    assert np.array_equal(predictor_guess(problem, u, t, wild, ds), lin)
+    ahead = (u + ds * t,)
+    assert np.array_equal(predictor_guess(problem, u, t, ahead, ds), lin)
+    mild = (u - ds * t + np.array([0.0, 0.01 * ds, 0.0]),)
+    guess = predictor_guess(problem, u, t, mild, ds)
+    assert not np.array_equal(guess, lin) and abs(guess[0] - ds) < 1e-15

@@ -599,7 +599,10 @@ def lock_in_orbit_frequency(case: Case) -> float | None:
     checked by the damper attachment error and widened where it is not enough). On the
     Aster 570 envelope's 164 modes every probe's whole ladder reached one distinct orbit,
     so the first stable seed is the orbit the whole ladder kept (docs/performance.md Sec.
-    8l); the seeds after it took 83 % of the probe's time."""
+    8l); the seeds after it took 83 % of the probe's time. Where two stable orbits coexist
+    at that start, the ladder (rising in amplitude) reaches the smaller one first, whose
+    frequency then centres the window (the largest one did before); the attachment check
+    of the traced family covers the other's frequencies."""
     with threadpool_limits(limits=1):
         search = _FamilySearch(case, None, defer_span=True)  # (no span maxima needed)
         starts = lock_in_starts(case.params, search.range, search_window=search.window)

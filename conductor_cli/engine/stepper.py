@@ -120,8 +120,10 @@ def predictor_guess(problem: PeriodicOrbitProblem, u: np.ndarray, t: np.ndarray,
     300-600 times below the tangent predictor's, 1.6e-7 to 8.4e-6 of the orbit (docs/
     performance.md Sec. 8l). The hyperplane, and so the corrected point, is the tangent
     predictor's; only Newton's start differs. The previous points are used while each lies
-    further behind u along t than the one before (a sharp turn ends the list); none: the
-    tangent predictor."""
+    further behind u along t than the one before (a sharp turn ends the list); none, or a
+    polynomial that leaves the tangent predictor by more than ds / 2 (weighted norm; the
+    turn limit keeps it near ds theta / 2, theta <= max_turn_degrees): the tangent
+    predictor."""
     v = u + ds * t
     w2t = problem.weights**2 * t
     back, last = [], 0.0
@@ -141,8 +143,11 @@ def predictor_guess(problem: PeriodicOrbitProblem, u: np.ndarray, t: np.ndarray,
         coef = np.linalg.solve(lhs, rhs)
     except np.linalg.LinAlgError:
         return v
-    v = v + (ds ** powers) @ coef
-    return v + t * (ds - float(w2t @ (v - u)))
+    guess = v + (ds ** powers) @ coef
+    guess = guess + t * (ds - float(w2t @ (guess - u)))
+    if not np.linalg.norm(problem.weights * (guess - v)) <= 0.5 * ds:
+        return v
+    return guess
 
 
 def _step(problem: PeriodicOrbitProblem, prev: OrbitPoint, ds: float,
@@ -155,10 +160,11 @@ def _step(problem: PeriodicOrbitProblem, prev: OrbitPoint, ds: float,
     max_turn = np.cos(np.deg2rad(s.max_turn_degrees))
     rejected = False
     while True:
-        res = problem.correct_arclength(predictor_guess(problem, prev.u, prev.tangent, before,
-                                                        ds), prev.tangent)
-        if not res.converged and before:  # (the same hyperplane from the tangent predictor)
-            res = problem.correct_arclength(prev.u + ds * prev.tangent, prev.tangent)
+        tangent_guess = prev.u + ds * prev.tangent
+        guess = predictor_guess(problem, prev.u, prev.tangent, before, ds)
+        res = problem.correct_arclength(guess, prev.tangent)
+        if not res.converged and not np.array_equal(guess, tangent_guess):
+            res = problem.correct_arclength(tangent_guess, prev.tangent)  # (same hyperplane)
         if res.converged:
             turn = float(np.dot(problem.weights**2 * res.tangent, prev.tangent))
             if turn >= max_turn or ds <= s.step_min * 1.0001:
