@@ -117,7 +117,7 @@ def predictor_guess(problem: PeriodicOrbitProblem, u: np.ndarray, t: np.ndarray,
     with m = len(before) (at most two: a cubic), at s = ds, moved along t back onto the
     hyperplane. The tangent predictor u + ds t errs by O(ds^2), this guess by O(ds^(m+2)):
     on the Aster 570 envelope's branches (j = 30, 60, 100, 140) the cubic's median error is
-    300-600 times below the tangent predictor's, 1.6e-7 to 8.4e-6 of the orbit (docs/
+    77-600 times below the tangent predictor's, 1.6e-7 to 8.4e-6 of the orbit (docs/
     performance.md Sec. 8l). The hyperplane, and so the corrected point, is the tangent
     predictor's; only Newton's start differs. The previous points are used while each lies
     further behind u along t than the one before (a sharp turn ends the list); none, or a
