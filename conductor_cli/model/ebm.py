@@ -338,10 +338,12 @@ def balance_amplitudes(frequencies, span, wind_law, damping, dampers=(),
     the same logarithmic grid and first + to - sign change of the net input, all brackets
     then refined together by Illinois regula falsi (the end kept twice in a row has its value
     halved; bisection where the secant leaves the bracket; a secant point kept at least
-    delta = BALANCE_XTOL + BALANCE_RTOL y inside it, as brentq does, so that an end already
-    at the root closes the bracket) until the bracket is within 2 delta: the root to
-    brentq's tolerance (the two agree to ~1e-12 relative, tests/test_ebm.py). nan where
-    there is no balance, and where the net input is not finite inside the bracket."""
+    delta = BALANCE_RTOL y inside it, as brentq keeps its steps, so that an end already at
+    the root closes the bracket) until the bracket is within 2 delta: the root to 1e-12
+    relative at every amplitude (brentq's absolute BALANCE_XTOL is not used: at y ~ 1e-6 m
+    it would be 1e-8 relative; the two agree within brentq's tolerance, tests/test_ebm.py).
+    nan where there is no balance, and where the net input is not finite inside the
+    bracket."""
     f = np.atleast_1d(np.asarray(frequencies, dtype=float))
     y = span.D * np.geomspace(1e-5, y_over_d_search_max, grid_points)
 
@@ -368,7 +370,7 @@ def balance_amplitudes(frequencies, span, wind_law, damping, dampers=(),
         xa = hi[a] - f_hi[a] * width / (f_hi[a] - f_lo[a])
         inside = np.isfinite(xa) & (xa > lo[a]) & (xa < hi[a])
         xa = np.where(inside, xa, lo[a] + 0.5 * width)
-        delta = np.minimum(BALANCE_XTOL + BALANCE_RTOL * np.abs(xa), 0.5 * width)
+        delta = np.minimum(BALANCE_RTOL * np.abs(xa), 0.5 * width)
         xa = np.clip(xa, lo[a] + delta, hi[a] - delta)
         fx = net(xa, ff[a])
         bad = ~np.isfinite(fx)
@@ -382,7 +384,7 @@ def balance_amplitudes(frequencies, span, wind_law, damping, dampers=(),
         f_lo[a] = np.where(~up & (side[a] < 0), 0.5 * f_lo[a], f_lo[a])
         side[a] = np.where(up, 1.0, -1.0)
         x[a] = xa
-        done = (fx == 0.0) | (hi[a] - lo[a] <= 2.0 * (BALANCE_XTOL + BALANCE_RTOL * xa))
+        done = (fx == 0.0) | (hi[a] - lo[a] <= 2.0 * BALANCE_RTOL * xa)
         active[a[done]] = False
     x[active] = np.nan  # (not closed within the iterations: not reported as a balance)
     out[rows] = x
