@@ -490,3 +490,28 @@ def test_job_progress_reaches_the_callback_in_process_and_from_fork_workers(tmp_
         assert {s[0] for s in seen} == {0, 1, 2}
         for _index, points, omega_s, elapsed in seen:
             assert points >= 1 and 300 <= omega_s <= 450 and elapsed >= 0
+
+
+def test_plotting_warm_up_finishes_before_an_interrupt(monkeypatch):
+    """A SIGTERM during the runner's matplotlib warm-up (runner._prepare_plotting, while a
+    core is idle) is held back until the warm-up is done, then raised as Terminated: an
+    interrupted ``import matplotlib`` would leave a half-made package for the output stage."""
+    import os
+    import signal
+    import time
+
+    import conductor_cli.study.plotting as plotting
+    from conductor_cli.study import runner
+    from conductor_cli.study.signals import Terminated, terminate_as_interrupt
+
+    done = []
+
+    def warm_up():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.05)
+        done.append(True)
+
+    monkeypatch.setattr(plotting, "warm_up", warm_up)
+    with terminate_as_interrupt(), pytest.raises(Terminated):
+        runner._prepare_plotting()
+    assert done == [True]

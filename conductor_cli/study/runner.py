@@ -322,11 +322,18 @@ def _run_locked(study, out_dir, jobs, backend, scheduler, force, progress, compu
 
 
 def _prepare_plotting() -> None:
-    """Import matplotlib and build its one-off state (called while a core is idle)."""
-    try:
-        from conductor_cli.study.plotting import warm_up
+    """Import matplotlib and build its one-off state (called while a core is idle). SIGINT
+    and SIGTERM are held back until it is done (:func:`signals.signals_blocked`): an
+    interrupt inside ``import matplotlib`` leaves its submodules bound to a half-made
+    package, and the output stage's import then fails with an AttributeError traceback
+    instead of the interrupt (seen once in CI, a SIGTERM during the warm-up)."""
+    from conductor_cli.study.signals import signals_blocked
 
-        warm_up()
+    try:
+        with signals_blocked():
+            from conductor_cli.study.plotting import warm_up
+
+            warm_up()
     except Exception:  # noqa: BLE001 - the real plotting call reports any problem
         pass
 
