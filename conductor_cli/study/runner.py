@@ -323,14 +323,14 @@ def _run_locked(study, out_dir, jobs, backend, scheduler, force, progress, compu
 
 def _prepare_plotting() -> None:
     """Import matplotlib and build its one-off state (called while a core is idle). SIGINT
-    and SIGTERM are held back until it is done (:func:`signals.signals_blocked`): an
+    and SIGTERM are held back until it is done (:func:`signals.interrupts_deferred`): an
     interrupt inside ``import matplotlib`` leaves its submodules bound to a half-made
     package, and the output stage's import then fails with an AttributeError traceback
     instead of the interrupt (seen once in CI, a SIGTERM during the warm-up)."""
-    from conductor_cli.study.signals import signals_blocked
+    from conductor_cli.study.signals import interrupts_deferred
 
     try:
-        with signals_blocked():
+        with interrupts_deferred():
             from conductor_cli.study.plotting import warm_up
 
             warm_up()

@@ -9,6 +9,7 @@ exit codes follow the shell convention 128 + signal number: 130 for SIGINT, 143 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -67,3 +68,33 @@ def signals_blocked() -> Iterator[None]:
 def unblock() -> None:
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+@contextlib.contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back in Python (their handlers only record them) until the
+    block ends, then act on the first one as its handler would (KeyboardInterrupt,
+    Terminated, or the default action re-delivered). Unlike :func:`signals_blocked` it holds
+    in a process with other threads too, where the kernel hands a process-directed signal to
+    any thread that does not block it. An ignored signal stays ignored. Main thread only
+    (elsewhere a no-op: Python runs signal handlers in the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+    old = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    for s, handler in old.items():
+        if handler is not signal.SIG_IGN:
+            signal.signal(s, lambda signum, frame: pending.append(signum))
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            if handler is not signal.SIG_IGN:
+                signal.signal(s, handler)
+        if pending:
+            handler = old[pending[0]]
+            if callable(handler):
+                handler(pending[0], None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), pending[0])
