@@ -492,16 +492,14 @@ def test_magnus_monodromy_in_chunks_equals_the_whole_period(monkeypatch):
 def _counted_chord_setup(default_families, monkeypatch):
     """(a counter of harmonic-balance Jacobians, the default problem, every 8th regular
     point of the default lock-in branch) for the chord-step tests."""
-    import conductor_cli.engine.harmonic_balance as hb_module
-
     calls = {"jacobian": 0}
-    full = hb_module.HarmonicBalance.residual_and_jacobian
+    full = PeriodicOrbitProblem.residual_and_jacobian
 
     def counted(self, *args):
         calls["jacobian"] += 1
         return full(self, *args)
 
-    monkeypatch.setattr(hb_module.HarmonicBalance, "residual_and_jacobian", counted)
+    monkeypatch.setattr(PeriodicOrbitProblem, "residual_and_jacobian", counted)
     params, families, _ = default_families
     problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
     points = [p for p in families["lock-in"].points if p.tangent is not None and p.regular][::8]

@@ -77,10 +77,17 @@ def test_x_s_continuation_equals_the_xi_s_continuation_point_by_point():
     for a, b in zip(xi, xs, strict=True):
         assert list(b.data.columns[:3]) == ["branch", "family", X_LENS.key]
         assert len(a.data) == len(b.data)
-        # each orbit is within newton_tol (relative) of the exact one: two runs, 2 tol apart
-        tol = 2 * SETTINGS.newton_tol
-        np.testing.assert_allclose(b.data[X_LENS.key] / L, a.data["xi_s"], rtol=tol)
-        np.testing.assert_allclose(b.data["amplitude"], a.data["amplitude"], rtol=tol)
+        # each orbit is within newton_tol (relative) of the exact one: two runs, 2 tol apart;
+        # a located bifurcation is placed to bifurcation_tol in the parameter (its bracket)
+        located = (a.data["bifurcation"].fillna("").astype(str) != "").to_numpy()
+        assert located.any() and np.array_equal(located, (
+            b.data["bifurcation"].fillna("").astype(str) != "").to_numpy())
+        for rows, tol in ((~located, 2 * SETTINGS.newton_tol),
+                          (located, SETTINGS.bifurcation_tol)):
+            np.testing.assert_allclose(b.data[X_LENS.key][rows] / L, a.data["xi_s"][rows],
+                                       rtol=tol)
+            np.testing.assert_allclose(b.data["amplitude"][rows], a.data["amplitude"][rows],
+                                       rtol=tol)
 
 
 def test_tension_continuation_orbit_equals_a_fresh_omega_s_run():

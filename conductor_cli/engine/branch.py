@@ -257,6 +257,7 @@ def discretisation_of(problem: PeriodicOrbitProblem) -> dict[str, Any]:
                         f"hill or {magnus}"),
         }[problem.stability],
         "linear_solver": problem.linear_solver.name,
+        "half_wave": st.half_wave,
     }
 
 

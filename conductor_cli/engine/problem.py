@@ -31,6 +31,13 @@ import numpy as np
 from scipy.linalg import lu_solve
 
 from conductor_cli.engine.floquet import FloquetResult, floquet_from_monodromy, magnus_monodromy
+from conductor_cli.engine.half_wave import (
+    HalfWaveJacobian,
+    half_period_monodromy,
+    half_wave_jacobian,
+    is_half_wave_symmetric,
+    splits,
+)
 from conductor_cli.engine.harmonic_balance import (
     HarmonicBalance,
     fourier_basis,
@@ -150,37 +157,47 @@ class LUFactors:
 
 @dataclass(frozen=True)
 class DenseLU:
-    """Dense LU by scipy's LAPACK (fast for the small dense systems here)."""
+    """Dense LU by scipy's LAPACK (fast for the small dense systems here). With
+    ``half_wave``, at a half-wave symmetric orbit the systems are split by harmonic parity
+    into two smaller LUs (engine/half_wave.py: the same solves up to rounding)."""
 
     name: str = "dense"
+    half_wave: bool = False
 
     def jacobian(self, hb: HarmonicBalance, z: np.ndarray, omega_s: float):
-        """F(z; omega_s) and the dense dF/d[z, omega_s]."""
+        """F(z; omega_s) and dF/d[z, omega_s]: dense, or as its parity blocks
+        (:class:`HalfWaveJacobian`) with ``half_wave`` at a symmetric orbit."""
+        if self.half_wave and is_half_wave_symmetric(hb, z):
+            return half_wave_jacobian(hb, z, omega_s)
         return hb.residual_and_jacobian(z, omega_s)
 
-    def without_parameter(self, A: np.ndarray) -> np.ndarray:
+    def without_parameter(self, A):
         """dF/dz from dF/d[z, omega_s] (the omega_s column dropped)."""
-        return A[:, :-1]
+        return A.without_parameter() if isinstance(A, HalfWaveJacobian) else A[:, :-1]
 
-    def bordered(self, A: np.ndarray, row: np.ndarray) -> np.ndarray:
+    def bordered(self, A, row: np.ndarray):
         """[A; row]."""
-        return np.vstack([A, row])
+        return A.bordered(row) if isinstance(A, HalfWaveJacobian) else np.vstack([A, row])
 
-    def factor(self, M: np.ndarray) -> LUFactors | None:
+    def factor(self, M):
         """Factors of M; None when M is numerically singular."""
+        if isinstance(M, HalfWaveJacobian):
+            return M.factor()
         f = lu_with_sign(M)
         return None if f is None else LUFactors(f[0], f[1], float(f[2]))
 
 
-def linear_solver_for(setting: str, hb: HarmonicBalance) -> DenseLU | StructuredSchur:
+def linear_solver_for(setting: str, hb: HarmonicBalance,
+                      half_wave: bool = False) -> DenseLU | StructuredSchur:
     """The solver of ``settings.linear_solver`` for the harmonic balance ``hb`` ('auto':
     dense below linear_solver.STRUCTURED_MIN_MODES beam modes, so small models are solved as
     before, and wherever the dense LU takes fewer flops: :func:`resolve_linear_solver`).
-    Both contain the self-damping term (model/self_damping_term.py)."""
+    Both contain the self-damping term (model/self_damping_term.py). ``half_wave``: the
+    dense solver splits the systems of half-wave symmetric orbits (engine/half_wave.py)."""
     m = hb.model
     if resolve_linear_solver(setting, m.N, m.n, hb.K, hb.n_samples) == "structured":
         return StructuredSchur()
-    return DenseLU()
+    return DenseLU(half_wave=half_wave and splits(hb))
 
 
 REDUCED_MIN_MODES = 8  # stability 'auto': reduced from this many beam modes (bench/structured.py)
@@ -264,7 +281,8 @@ class PeriodicOrbitProblem:
             self.linear_solver = DenseLU()  # the axis's Jacobian is dense
         self.hb = HarmonicBalance(self.model, self.settings.harmonics, self.settings.n_samples)
         if self.linear_solver is None:
-            self.linear_solver = linear_solver_for(self.settings.linear_solver, self.hb)
+            self.linear_solver = linear_solver_for(self.settings.linear_solver, self.hb,
+                                                   self.settings.half_wave)
         self.stability = stability_method_for(self.settings.stability, self.model)
         self._split_failures = self._split_skipped = 0  # (floquet: _tries_plain_split)
         ns, K = self.hb.n_states, self.hb.K
@@ -517,7 +535,9 @@ class PeriodicOrbitProblem:
                   order: int | None = None) -> np.ndarray:
         """The monodromy matrix of the orbit z at omega_s by the Magnus integrator of
         ``order`` with ``steps`` steps (by default the settings' magnus_order and
-        floquet_steps), on matrices balanced by diag(omega, ..., 1, ...)."""
+        floquet_steps), on matrices balanced by diag(omega, ..., 1, ...). With
+        ``settings.half_wave`` at a half-wave symmetric orbit and even ``steps``: the square
+        of the half period's, from the same steps (engine/half_wave.py)."""
         model, hb, ws = self._model(omega_s), self._hb(omega_s), self._omega_s(omega_s)
         C, omega = hb.split(z)
 
@@ -526,8 +546,14 @@ class PeriodicOrbitProblem:
 
         scaling = np.ones(model.n_states)
         scaling[: model.d] = omega  # positions ~ velocities / omega
-        return magnus_monodromy(jac, 2.0 * np.pi / omega, steps or self.settings.floquet_steps,
-                                scaling=scaling, order=order or self.settings.magnus_order)
+        steps, order = steps or self.settings.floquet_steps, order or self.settings.magnus_order
+
+        def over(period: float, m: int) -> np.ndarray:
+            return magnus_monodromy(jac, period, m, scaling=scaling, order=order)
+
+        if self.settings.half_wave and steps % 2 == 0 and is_half_wave_symmetric(hb, z):
+            return half_period_monodromy(over, 2.0 * np.pi / omega, steps)
+        return over(2.0 * np.pi / omega, steps)
 
     def monodromy_floquet(self, z: np.ndarray, omega_s: float) -> FloquetResult:
         """Multipliers from the monodromy matrix (:meth:`monodromy` with the settings')."""

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from conductor_cli.engine.floquet import MAGNUS_ORDERS
-from conductor_cli.model.params import ParameterError, param, validate_fields
+from conductor_cli.model.params import ParameterError, param, parse_flag, validate_fields
 
 #: limits of the solver settings: beyond them a study is a memory or time bomb (issue 11), or
 #: its orbits are not as accurate as the table says (a loose corrector tolerance)
@@ -91,6 +91,12 @@ class SolverSettings:
                      problem.FLOQUET_CORE_MIN_STATES states, or when Hill would refine many
                      exponents) and 'hill' to the monodromy at a point where the method
                      does not account for every multiplier to its tolerance
+    half_wave        at an orbit with x(t + T/2) = -x(t) (its even harmonics zero: the Hopf
+                     and lock-in families of the odd vector field), the dense harmonic-
+                     balance systems split by harmonic parity into two LUs and the monodromy
+                     as the square of the half period's (engine/half_wave.py; the same
+                     results up to rounding, at about a third of the cost); false: the
+                     whole systems and period
     """
 
     harmonics: int = param(10, "harmonics H of the harmonic balance", low=1,
@@ -125,6 +131,9 @@ class SolverSettings:
     linear_solver: str = _choice("auto", "linear solver of the harmonic-balance systems",
                                  LINEAR_SOLVERS)
     stability: str = _choice("auto", "Floquet multiplier method", STABILITY_METHODS)
+    half_wave: bool = param(True, "split the systems and the monodromy of half-wave "
+                            "symmetric orbits (engine/half_wave.py)", parser=parse_flag,
+                            allowed_text="true or false")
 
     def __post_init__(self):
         validate_fields(self)

@@ -173,7 +173,7 @@ def _mode_numbers(spec: Spec, name: str, value: Any) -> int | tuple[int, ...]:
     return modes
 
 
-def _flag(spec: Spec, name: str, value: Any) -> bool:
+def parse_flag(spec: Spec, name: str, value: Any) -> bool:
     """A yes/no key: true or false (YAML booleans), nothing else."""
     if not isinstance(value, bool):
         raise ParameterError(name, f"must be true or false, got {_short(value)}", value=value,
@@ -322,7 +322,7 @@ class ModelParams:
     residual_modes: bool = param(
         False, "add the residual-flexibility modes of the sine modes left out of the basis, "
         "condensed at the damper points at the lock-in mode's frequency (docs/model.md "
-        "Sec. 12)", parser=_flag, allowed_text="true or false")
+        "Sec. 12)", parser=parse_flag, allowed_text="true or false")
     residual_reference_mode: int | None = param(
         None, "sine mode (one of beam_modes) whose bare frequency is the residual modes' "
         "reference frequency (null: the lock-in mode)", low=1, high=MAX_BEAM_MODES,

@@ -1,0 +1,142 @@
+"""The half-wave split (engine/half_wave.py): the vector field is odd, the parity blocks solve
+the dense systems, the half-period monodromy squares to the whole one, whole branches agree
+with the unsplit ones, and asymmetric orbits take the dense systems."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conductor_cli.engine.branch_switching import DoubledBalance
+from conductor_cli.engine.case import Case
+from conductor_cli.engine.families import compute_families
+from conductor_cli.engine.half_wave import (
+    HalfWaveJacobian,
+    is_half_wave_symmetric,
+    parity_columns,
+    splits,
+)
+from conductor_cli.engine.problem import DenseLU, PeriodicOrbitProblem
+from conductor_cli.engine.settings import SolverSettings
+from conductor_cli.model.equations import ConductorModel
+from conductor_cli.model.params import ModelParams
+
+RANGE = (300.0, 450.0)
+
+
+@pytest.fixture(scope="module")
+def both_ways():
+    """The default families with the split (the default) and without it."""
+    params = ModelParams()
+    split = compute_families(Case(params, RANGE))
+    whole = compute_families(Case(params, RANGE, settings=SolverSettings(half_wave=False)))
+    return params, {b.family: b for b in split}, {b.family: b for b in whole}
+
+
+def _points(branch, count=6):
+    pts = [p for p in branch.points if p.regular and p.observables.amplitude > 0]
+    return [pts[i] for i in np.unique(np.linspace(0, len(pts) - 1, count).round().astype(int))]
+
+
+def _models():
+    base = ModelParams()
+    yield base
+    yield base.with_values(beam_modes=3, self_damping={"coefficient": 0.02, "exponent_y": 2.4,
+                                                       "exponent_f": 4.0})
+
+
+def test_the_vector_field_is_odd_and_its_jacobian_even():
+    """f(-x) = -f(x) and Df(-x) = Df(x) (the premise of the split), with the cubic spring,
+    the stretching, the wake and a self-damping law."""
+    rng = np.random.default_rng(3)
+    for params in _models():
+        model = ConductorModel(params)
+        X = rng.standard_normal((model.n_states, 7))
+        assert np.array_equal(model.rhs(-X, 390.0), -model.rhs(X, 390.0))
+        np.testing.assert_allclose(model.jacobian(-X, 390.0), model.jacobian(X, 390.0),
+                                   rtol=1e-14, atol=0.0)
+
+
+@pytest.mark.xdist_group("test_half_wave")
+def test_parity_blocks_solve_the_dense_systems(both_ways):
+    """At orbits of the default lock-in family: the same residual (bit for bit), the dense
+    matrix back from the blocks exactly, the solves of the fixed-omega_s and the bordered
+    systems backward stable on the dense matrices (the blocks left out are rounding; the
+    forward difference is that times the condition, about 1e8 here) and the same
+    determinant signs."""
+    params, split, _ = both_ways
+    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
+    hb, dense, halves = problem.hb, DenseLU(), DenseLU(half_wave=True)
+    rng = np.random.default_rng(7)
+    for p in _points(split["lock-in"]):
+        assert is_half_wave_symmetric(hb, p.z)
+        F, A = dense.jacobian(hb, p.z, p.omega_s)
+        Fh, Ah = halves.jacobian(hb, p.z, p.omega_s)
+        assert isinstance(Ah, HalfWaveJacobian) and np.array_equal(F, Fh)
+        assert np.array_equal(Ah.toarray(), A)
+        row = (problem.weights**2 * p.tangent)[None, :]
+        for M, Mh in ((dense.without_parameter(A), halves.without_parameter(Ah)),
+                      (dense.bordered(A, row), halves.bordered(Ah, row))):
+            assert isinstance(Mh, HalfWaveJacobian) and Mh.shape == M.shape
+            rhs = rng.standard_normal(M.shape[0])
+            f, fh = dense.factor(M), halves.factor(Mh)
+            for x in (f.solve(rhs), fh.solve(rhs)):  # both backward stable on the dense M
+                scale = np.linalg.norm(M, 1) * np.linalg.norm(x, 1) + np.linalg.norm(rhs, 1)
+                assert np.linalg.norm(M @ x - rhs, 1) <= 1e-14 * scale
+            assert f.det_sign == fh.det_sign
+
+
+@pytest.mark.xdist_group("test_half_wave")
+def test_half_period_monodromy_squares_to_the_whole_one(both_ways):
+    """Phi(T/2)^2 against the whole period's Magnus product of the same steps: 1e-12 of the
+    matrix, multipliers within 1e-10."""
+    params, split, _ = both_ways
+    model = ConductorModel(params)
+    halves = PeriodicOrbitProblem(model, omega_ref=356.0)
+    whole = PeriodicOrbitProblem(model, SolverSettings(half_wave=False), omega_ref=356.0)
+    for p in _points(split["lock-in"], 4):
+        M, Mh = whole.monodromy(p.z, p.omega_s), halves.monodromy(p.z, p.omega_s)
+        assert np.linalg.norm(M - Mh) <= 1e-12 * np.linalg.norm(M)
+        mu = np.sort_complex(np.linalg.eigvals(M))
+        assert np.max(np.abs(mu - np.sort_complex(np.linalg.eigvals(Mh)))) <= 1e-10
+
+
+@pytest.mark.xdist_group("test_half_wave")
+def test_branches_with_and_without_the_split_agree(both_ways):
+    """Both default families: the same points (omega_s and amplitude within 1e-9 relative),
+    the same located bifurcations and stability flags, the same statuses."""
+    _, split, whole = both_ways
+    assert sorted(split) == sorted(whole)
+    for family, b in split.items():
+        w = whole[family]
+        assert b.status == w.status and len(b.points) == len(w.points)
+        for p, q in zip(b.points, w.points, strict=True):
+            assert p.bifurcation == q.bifurcation and p.special == q.special
+            assert abs(p.omega_s - q.omega_s) <= 1e-9 * abs(q.omega_s)
+            amp = q.observables.amplitude
+            assert abs(p.observables.amplitude - amp) <= 1e-9 * max(amp, 1e-12)
+            if p.floquet is not None and not p.bifurcation:
+                assert p.floquet.stable == q.floquet.stable
+
+
+def test_asymmetric_orbits_take_the_dense_systems(both_ways):
+    """An orbit with an even harmonic (1e-6 of it) is not symmetric: the dense Jacobian, a
+    bordered row that breaks the symmetry gives the dense bordered matrix, and the period-2
+    balance (phase on b_2) never splits."""
+    params, split, _ = both_ways
+    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
+    hb, halves = problem.hb, DenseLU(half_wave=True)
+    p = _points(split["lock-in"], 1)[0]
+    _, even = parity_columns(hb.harmonics)
+    z = p.z.copy()
+    C = z[:-1].reshape(hb.n_states, hb.K)
+    C[0, even[1]] = 1e-6 * np.max(np.abs(C))
+    assert not is_half_wave_symmetric(hb, z)
+    assert isinstance(halves.jacobian(hb, z, p.omega_s)[1], np.ndarray)
+    _, Ah = halves.jacobian(hb, p.z, p.omega_s)
+    row = np.ones(Ah.shape[1])
+    B = halves.bordered(Ah, row[None, :])
+    assert isinstance(B, np.ndarray)
+    assert np.array_equal(B, np.vstack([hb.residual_and_jacobian(p.z, p.omega_s)[1], row]))
+    doubled = DoubledBalance(hb.model, 2 * hb.harmonics, 8 * hb.harmonics + 4)
+    assert splits(hb) and not splits(doubled)
