@@ -205,3 +205,20 @@ def test_trivial_jacobians_equal_the_jacobian_at_rest_bit_for_bit(p):
     for J, ws in zip(batch, grid, strict=True):
         full = model.jacobian(np.zeros(model.n_states), ws)
         assert np.array_equal(J, full)  # same operations: a Hopf scan is unchanged
+
+
+@pytest.mark.parametrize("p", [*JAC_SETS, *_trivial_jacobian_models()])
+def test_jacobian_equals_the_directly_formed_one(p):
+    """jacobian (the rest Jacobian plus the state's terms) against jacobian_direct (every
+    entry formed from the equations) at random states, one and many at a time, and at two
+    shedding frequencies in turn (the rest Jacobian it keeps): within rounding."""
+    model = ConductorModel(p)
+    rng = np.random.default_rng(5)
+    X = rng.normal(size=(p.n_states, 9))
+    X[: p.n_dof] *= 0.3
+    X[p.n_dof:] *= 30.0
+    for omega_s in (383.0, 412.5, 383.0):
+        J, ref = model.jacobian(X, omega_s), model.jacobian_direct(X, omega_s)
+        np.testing.assert_allclose(J, ref, rtol=0.0, atol=1e-14 * np.abs(ref).max())
+        np.testing.assert_allclose(model.jacobian(X[:, 4], omega_s), ref[4], rtol=0.0,
+                                   atol=1e-14 * np.abs(ref).max())

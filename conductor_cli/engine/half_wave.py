@@ -71,47 +71,81 @@ def splits(hb: HarmonicBalance) -> bool:
     return hb.n_samples % 2 == 0 and int(hb.phase_index % hb.K) in set(odd.tolist())
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """The index sets and weights of one balance's split (cached by :func:`_layout`)."""
+
+    odd_positions: np.ndarray  # the odd block's dense rows / columns (then n, n + 1)
+    even_positions: np.ndarray
+    even_mask: np.ndarray  # (K,) True at the even-harmonic columns
+    blocks: tuple  # per parity: (columns, the half-period weights, the flat positions of
+    #                the omega D entries in the block, their D values)
+    phase: int  # the phase row's 1 in the odd block (flat position)
+
+
+@functools.lru_cache(maxsize=32)
+def _layout(harmonics: int, n_samples: int, n_states: int, phase_index: int) -> _Layout:
+    from conductor_cli.engine.harmonic_balance import (
+        derivative_matrix,
+        fourier_basis,
+        projection_matrix,
+    )
+
+    K, half = 2 * harmonics + 1, n_samples // 2
+    E = fourier_basis(harmonics, 2.0 * np.pi * np.arange(n_samples) / n_samples)[:half]
+    P = projection_matrix(harmonics, n_samples)[:, :half]
+    D = derivative_matrix(harmonics)
+    base = K * np.arange(n_states)[:, None]
+    odd, even = parity_columns(harmonics)
+    blocks, phase = [], 0
+    for cols in (odd, even):
+        k = cols.size
+        G = (2.0 * P.T[:, cols, None] * E[:, None, cols]).reshape(half, k * k)
+        m = n_states * k
+        width = m + 2 if cols is odd else m  # (omega, omega_s columns)
+        Db = D[np.ix_(cols, cols)]
+        r, c = np.nonzero(Db)
+        a = np.arange(n_states)[:, None]
+        flat = ((a * k + r[None, :]) * width + a * k + c[None, :]).ravel()
+        blocks.append((cols, G, flat, np.tile(Db[r, c], n_states)))
+        if cols is odd:
+            j, col = divmod(phase_index, K)
+            phase = m * width + j * k + int(np.flatnonzero(cols == col)[0])
+    mask = np.zeros(K, dtype=bool)
+    mask[even] = True
+    n = n_states * K
+    out = _Layout(np.concatenate([(base + odd[None, :]).ravel(), [n, n + 1]]),
+                  (base + even[None, :]).ravel(), mask, tuple(blocks), phase)
+    for a in (out.odd_positions, out.even_positions, out.even_mask):
+        a.flags.writeable = False
+    return out
+
+
+def _layout_of(hb: HarmonicBalance) -> _Layout:
+    return _layout(hb.harmonics, hb.n_samples, hb.n_states, int(hb.phase_index))
+
+
 def is_half_wave_symmetric(hb: HarmonicBalance, z: np.ndarray) -> bool:
     """True for a real z whose even-harmonic coefficients are below SYMMETRY_TOL of the orbit
     (velocity rows divided by omega), in a harmonic balance that :func:`splits`."""
     if np.iscomplexobj(z) or not splits(hb):
         return False
     C, omega = hb.split(z)
-    scale = np.ones(C.shape[0])
+    E = C[:, _layout_of(hb).even_mask]
+    rows, even = np.einsum("ak,ak->a", C, C), np.einsum("ak,ak->a", E, E)
     if omega > 0:
-        scale[hb.model.d:] = 1.0 / omega
-    S = C * scale[:, None]
-    _, even = parity_columns(hb.harmonics)
-    size = float(np.linalg.norm(S))
-    return bool(np.isfinite(size)) and float(np.linalg.norm(S[:, even])) <= SYMMETRY_TOL * size
-
-
-@functools.lru_cache(maxsize=32)
-def _half_sums(harmonics: int, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
-    """The weights 2 P[k, s] E[s, l] over the first half of the samples for same-parity
-    (k, l): (Ns/2, K_odd^2) and (Ns/2, K_even^2), as HarmonicBalance.G per parity."""
-    from conductor_cli.engine.harmonic_balance import fourier_basis, projection_matrix
-
-    half = n_samples // 2
-    E = fourier_basis(harmonics, 2.0 * np.pi * np.arange(n_samples) / n_samples)[:half]
-    P = projection_matrix(harmonics, n_samples)[:, :half]
-    out = []
-    for cols in parity_columns(harmonics):
-        G = 2.0 * P.T[:, cols, None] * E[:, None, cols]
-        G = G.reshape(half, cols.size**2)
-        G.flags.writeable = False
-        out.append(G)
-    return out[0], out[1]
+        d = hb.model.d
+        rows[d:] /= omega * omega
+        even[d:] /= omega * omega
+    size = float(np.sum(rows))
+    return bool(np.isfinite(size)) and float(np.sum(even)) <= SYMMETRY_TOL**2 * size
 
 
 def dense_positions(hb: HarmonicBalance) -> tuple[np.ndarray, np.ndarray]:
     """(the odd block's positions among the dense rows / columns: its coefficients, state
     by state, then omega (the phase row) and omega_s (a border row), the even block's)."""
-    odd, even = parity_columns(hb.harmonics)
-    base = hb.K * np.arange(hb.n_states)[:, None]
-    n = hb.n_states * hb.K
-    return (np.concatenate([(base + odd[None, :]).ravel(), [n, n + 1]]),
-            (base + even[None, :]).ravel())
+    layout = _layout_of(hb)
+    return layout.odd_positions, layout.even_positions
 
 
 @dataclass(frozen=True)
@@ -196,30 +230,27 @@ def half_wave_jacobian(hb: HarmonicBalance, z: np.ndarray, omega_s: float
     same F as :meth:`HarmonicBalance.residual`, the blocks from the Jacobian at the first
     half of the samples."""
     C, omega = hb.split(z)
-    ns, K, half = hb.n_states, hb.K, hb.n_samples // 2
+    ns, half = hb.n_states, hb.n_samples // 2
+    layout = _layout_of(hb)
     X = hb.samples(C)
     dCdtheta = C @ hb.D.T
     R = omega * dCdtheta - hb.model.rhs(X, omega_s) @ hb.P.T
     F = np.concatenate([R.ravel(), [C[hb.model.lock_in_index, 2]]])
     J = hb.model.jacobian(X[:, :half], omega_s).reshape(half, ns * ns).T
-    dws = -(hb.model.rhs_omega_s_derivative(X, omega_s) @ hb.P.T)
     blocks = []
-    for cols, G in zip(parity_columns(hb.harmonics), _half_sums(hb.harmonics, hb.n_samples),
-                       strict=True):
+    for cols, G, flat, dvals in layout.blocks:
         k = cols.size
         T = (J @ G).reshape(ns, ns, k, k)
         m = ns * k
-        odd = cols[0] != 0
+        odd = cols is layout.blocks[0][0]
         A = np.zeros((m + 1, m + 2) if odd else (m, m))
         block = A[:m, :m].reshape(ns, k, ns, k)
         np.negative(T.transpose(0, 2, 1, 3), out=block)
-        diag = np.arange(ns)
-        block[diag, :, diag, :] += omega * hb.D[np.ix_(cols, cols)]
+        A.reshape(-1)[flat] += omega * dvals  # + omega D on the diagonal blocks
         if odd:
             A[:m, m] = dCdtheta[:, cols].ravel()
-            A[:m, m + 1] = dws[:, cols].ravel()
-            phase = hb.model.lock_in_index * k + int(np.flatnonzero(cols == hb.phase_index % K)[0])
-            A[m, phase] = 1.0
+            A[:m, m + 1] = -(hb.model.rhs_omega_s_derivative(X, omega_s) @ hb.P[cols].T).ravel()
+            A.reshape(-1)[layout.phase] = 1.0
         blocks.append(A)
     return F, HalfWaveJacobian(blocks[0], blocks[1], hb, z, float(omega_s))
 

@@ -22,7 +22,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_solve
+from scipy.linalg.lapack import get_lapack_funcs
 
 from conductor_cli.engine.harmonic_balance import HarmonicBalance
 from conductor_cli.engine.settings import LINEAR_SOLVERS
@@ -93,15 +94,19 @@ class StructuredFactors:
 
 
 def lu_with_sign(M: np.ndarray):
-    """(lu, piv, sign(det M)) by LAPACK's LU, or None when M is numerically singular (a
-    zero or non-finite pivot). The sign is diag/|diag|, so complex matrices work too."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        lu, piv = lu_factor(M, check_finite=False)
-    diag = np.diag(lu)
-    if not np.all(np.isfinite(lu)) or np.min(np.abs(diag)) == 0.0:
+    """(lu, piv, sign(det M)) by LAPACK's LU (getrf: the factors of scipy's lu_factor, bit
+    for bit), or None when M is numerically singular (a zero or non-finite pivot). The sign
+    is diag/|diag|, so complex matrices work too. getrf is called directly: lu_factor's
+    singular-matrix warning, silenced here by warnings.catch_warnings, cost twice the LU
+    itself on the 100-200 unknowns of an envelope window (Python's warning filters)."""
+    getrf, = get_lapack_funcs(("getrf",), (M,))
+    lu, piv, info = getrf(M)
+    if info < 0:
+        raise ValueError(f"getrf: argument {-info} is illegal")
+    if info > 0 or not np.isfinite(lu).all():  # an exactly zero pivot, or overflow
         return None
-    swaps = int(np.sum(piv != np.arange(piv.size)))
+    diag = lu.diagonal()
+    swaps = int(np.count_nonzero(piv != np.arange(piv.size)))
     sign = np.prod(diag / np.abs(diag)) * (-1.0) ** swaps
     return lu, piv, sign
 

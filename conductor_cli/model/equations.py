@@ -160,8 +160,78 @@ class ConductorModel:
     def jacobian(self, x: np.ndarray, omega_s: float) -> np.ndarray:
         """df/dx: shape (2d, 2d) for x of shape (2d,), or (m, 2d, 2d) for x of shape (2d, m).
 
-        Complex x, omega_s or parameters give a complex result (complex-step derivatives;
-        the expressions are polynomials and rational functions, analytic in each)."""
+        The Jacobian at rest (:meth:`trivial_jacobians`: every entry that does not depend on
+        the state) plus the state's terms: in the w' rows -M^-1 times the stretching
+        (lambda/4) (sum_l (l pi)^2 w_l^2) (i pi)^2 delta_il + (lambda/2) (i pi)^2 w_i
+        (l pi)^2 w_l, the cubic springs' 2 S^T diag(3 gamma r^2) S (and -2 S^T diag(3 gamma
+        r^2) on the v columns) and the self-damping term's change from rest; the springs'
+        3 gamma r^2 in the damper rows; -6 omega_s G q q' and -3 omega_s G q^2 in the wake
+        row. The same derivatives as :meth:`jacobian_direct` (which forms every entry, and
+        gives the rest Jacobian) to rounding, with a fifth of its operations. Complex x,
+        omega_s or parameters give a complex result (complex-step derivatives)."""
+        p = self.params
+        dt = self._dtype(x, omega_s)
+        x = np.asarray(x, dtype=dt)
+        single = x.ndim == 1
+        X = x[:, None] if single else x
+        m = X.shape[1]
+        N, n, d = self.N, self.n, self.d
+        Minv, MS, Mks, d_wd_rest = self._state_parts
+        J = np.empty((m, 2 * d, 2 * d), dtype=dt)
+        J[:] = self._rest_jacobian(omega_s)
+        w, q, qd = X[self.iw], X[self.iq], X[self.iqd]
+        wt = w.T  # (m, N)
+        r = (self.S @ w - X[self.iv]).T  # (m, n)
+        g = 3.0 * self.gamma[None, :] * r**2  # the springs' stiffness increments (m, n)
+        ks = self.modal_wavenumber_sq
+        stretch = 0.25 * p.lambda_ * (wt**2 @ ks)  # (m,)
+        u = ks[None, :] * wt  # (l pi)^2 w_l
+        rows = slice(d, d + N)
+        Bw = J[:, rows, :N]
+        Bw += stretch[:, None, None] * Mks[None]
+        Bw -= (0.5 * p.lambda_) * (u @ Minv.T)[:, :, None] * u[:, None, :]
+        MSg = MS[None, :, :] * g[:, None, :]  # (m, N, n)
+        Bw += MSg @ self.S
+        J[:, rows, N:N + n] -= MSg
+        if self.self_damping is not None:
+            d_w, d_wd = self.self_damping.force_derivatives(w, X[self.iwd], self.modal_omega)
+            Bw -= Minv[None, :, :] * d_w.T[:, None, :]
+            change = d_wd.T if d_wd_rest is None else d_wd.T - d_wd_rest.T
+            J[:, rows, d:d + N] -= Minv[None, :, :] * change[:, None, :]
+        ga = g / self.alpha_2[None, :]
+        vrows = np.arange(d + N, d + N + n)
+        J[:, d + N:d + N + n, :N] += ga[:, :, None] * self.S[None, :, :]
+        J[:, vrows, N + np.arange(n)] -= ga
+        ws_G = omega_s * p.G
+        J[:, self.iqd, self.iq] += ws_G * (-6.0 * q * qd)
+        J[:, self.iqd, self.iqd] += ws_G * (-3.0 * q**2)
+        return J[0] if single else J
+
+    @cached_property
+    def _state_parts(self):
+        """(M^-1, -2 M^-1 S^T, -M^-1 diag((i pi)^2), the self-damping d(b w')/dw' at rest or
+        None) for :meth:`jacobian`."""
+        Minv = self.inv_mass_ww
+        _, (_, d_wd) = self._rest_parts
+        return Minv, -2.0 * (Minv @ self.S.T), -(Minv * self.modal_wavenumber_sq[None, :]), d_wd
+
+    def _rest_jacobian(self, omega_s) -> np.ndarray:
+        """:meth:`trivial_jacobians` at one omega_s (the last one kept: a Newton solve at a
+        fixed omega_s and a monodromy ask for the same one)."""
+        real = not np.iscomplexobj(omega_s) and self.dtype is float
+        cached = getattr(self, "_rest_cache", None)
+        if real and cached is not None and cached[0] == omega_s:
+            return cached[1]
+        J = self.trivial_jacobians([omega_s])[0]
+        if real:
+            J.flags.writeable = False
+            self._rest_cache = (float(omega_s), J)
+        return J
+
+    def jacobian_direct(self, x: np.ndarray, omega_s: float) -> np.ndarray:
+        """df/dx with every entry formed from the equations (the reference of
+        :meth:`jacobian`, and the rest Jacobian of :meth:`trivial_jacobians`); shapes and
+        complex inputs as :meth:`jacobian`."""
         p = self.params
         dt = self._dtype(x, omega_s)
         x = np.asarray(x, dtype=dt)
@@ -240,18 +310,20 @@ class ConductorModel:
         if self.self_damping is not None:
             _, d_wd = self.self_damping.force_derivatives(X[self.iw], X[self.iwd],
                                                           self.modal_omega)
-        return self.jacobian(x, 1.0), (dashpots, d_wd)
+        return self.jacobian_direct(x, 1.0), (dashpots, d_wd)
 
     def trivial_jacobians(self, omega_s) -> np.ndarray:
         """df/dx at the trivial state x = 0 for each shedding frequency in ``omega_s``:
-        shape (len(omega_s), 2d, 2d), bit for bit equal to ``jacobian(0, w)`` for each w.
+        shape (len(omega_s), 2d, 2d), bit for bit equal to ``jacobian_direct(0, w)`` (and
+        ``jacobian(0, w)``, which adds zeros to it) for each w.
 
         At x = 0 only three blocks depend on omega_s (the rest, including the self-damping
         term's derivative at rest, does not): the lift column M^-1 e_j f_L(omega_s) of the
         w' rows, their damping -M^-1 ((2 mu + 2 alpha f_L/omega_s) I + dashpots), and the wake
         row's -omega_s^2 (q), omega_s G C_L0^2 (q') and omega_s F (w_j'). Those are set with
-        the operations of :meth:`jacobian` (so a Hopf scan, hundreds of rest Jacobians, gives
-        the same numbers); the rest is copied from one rest Jacobian."""
+        the operations of :meth:`jacobian_direct`, elementwise over the omega_s (so a Hopf
+        scan, hundreds of rest Jacobians, gives the same numbers); the rest is copied from
+        one rest Jacobian."""
         p = self.params
         base, (dashpots, d_wd) = self._rest_parts
         ws_all = np.atleast_1d(np.asarray(omega_s))
@@ -261,20 +333,18 @@ class ConductorModel:
         diag = np.arange(N)
         out = np.empty((ws_all.size, *base.shape),
                        dtype=np.result_type(base.dtype, ws_all.dtype, float))
-        for k, ws in enumerate(ws_all):
-            f_L = self.lift(ws)[0]
-            J = out[k]
-            J[...] = base
-            J[rows, self.iq] = f_L * Minv[:, self.j]
-            dF_dwd = np.broadcast_to((2.0 * p.mu + f_L * 2.0 * p.alpha / ws) * np.eye(N),
-                                     (1, N, N)) + dashpots
-            if d_wd is not None:
-                dF_dwd = dF_dwd.copy()
-                dF_dwd[:, diag, diag] += d_wd.T
-            J[rows, self.iwd] = (-Minv @ dF_dwd)[0]
-            J[self.iqd, self.iq] = -ws**2
-            J[self.iqd, self.iqd] = ws * p.G * p.C_L0**2
-            J[self.iqd, d + self.j] = ws * p.F
+        out[...] = base
+        ws = ws_all
+        f_L = np.broadcast_to(self.lift(ws)[0], ws.shape)  # (elementwise: one w at a time)
+        out[:, rows, self.iq] = f_L[:, None] * Minv[:, self.j]
+        damping = 2.0 * p.mu + f_L * 2.0 * p.alpha / ws
+        dF_dwd = damping[:, None, None] * np.eye(N)[None, :, :] + dashpots
+        if d_wd is not None:
+            dF_dwd[:, diag, diag] += d_wd.T
+        out[:, rows, self.iwd] = -Minv @ dF_dwd
+        out[:, self.iqd, self.iq] = -ws**2
+        out[:, self.iqd, self.iqd] = ws * p.G * p.C_L0**2
+        out[:, self.iqd, d + self.j] = ws * p.F
         return out
 
     def rhs_omega_s_derivative(self, x: np.ndarray, omega_s: float) -> np.ndarray:
