@@ -1,5 +1,5 @@
 """The half-wave symmetry x(t + T/2) = -x(t) of an orbit: split harmonic-balance systems and a
-half-period monodromy (derivation: docs/continuation.md, section 10).
+half-period monodromy (derivation: docs/continuation.md, section 8b).
 
 The model's vector field is odd, f(-x; omega_s) = -f(x; omega_s): every term of
 model/equations.py is linear or cubic in the state, and the self-damping factor b(a) is even.

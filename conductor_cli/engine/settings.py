@@ -93,10 +93,10 @@ class SolverSettings:
                      does not account for every multiplier to its tolerance
     half_wave        at an orbit with x(t + T/2) = -x(t) (its even harmonics zero: the Hopf
                      and lock-in families of the odd vector field), the dense harmonic-
-                     balance systems split by harmonic parity into two LUs and the monodromy
-                     as the square of the half period's (engine/half_wave.py; the same
-                     results up to rounding, at about a third of the cost); false: the
-                     whole systems and period
+                     balance systems split by harmonic parity into two LUs (a quarter of the
+                     flops at H = 5) and the monodromy as the square of the half period's
+                     (engine/half_wave.py, docs/continuation.md section 8b; the same
+                     results up to rounding); false: the whole systems and period
     """
 
     harmonics: int = param(10, "harmonics H of the harmonic balance", low=1,
