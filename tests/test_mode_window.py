@@ -254,6 +254,45 @@ def test_a_deferred_span_maximum_is_the_one_observables_gives():
     assert one.with_span_maximum(p) is p and np.isfinite(p.observables.displacement_max)
 
 
+def test_span_maxima_of_many_orbits_at_once_equal_one_at_a_time():
+    """with_span_maxima (the span grid's stage of all the orbits in one pass) against
+    with_span_maximum one orbit at a time: the same values to 1e-14 (the rounding of the
+    batched products), points that have one kept as they are; and the clamp motion of a
+    branch's points in one call against one point at a time."""
+    from conductor_cli.engine.harmonic_balance import trig_max_abs
+    from conductor_cli.engine.problem import PeriodicOrbitProblem
+    from conductor_cli.study.envelope import _clamp_amplitudes
+
+    params = ModelParams.from_dict(dict(beam_modes=[60, 61, 62], lock_in_mode=60,
+                                        dampers=[{"xi_s": 0.01}, {"xi_s": 0.97}],
+                                        residual_modes=True))
+    model = ConductorModel(params)
+    deferred = PeriodicOrbitProblem(model, defer_span=True)
+    rng = np.random.default_rng(8)
+    points = []
+    for _ in range(12):
+        u = rng.normal(size=deferred.n) / (1.0 + np.arange(deferred.n) % deferred.hb.K)
+        u[-2:] = [3.0e5, 3.0e5]
+        points.append(deferred.make_point(u, with_floquet=False))
+    points[3] = deferred.with_span_maximum(points[3])
+    together = deferred.with_span_maxima(points)
+    assert together[3] is points[3]
+    for p, q in zip(together, points, strict=True):
+        alone = deferred.with_span_maximum(q).observables.displacement_max
+        assert abs(p.observables.displacement_max - alone) <= 1e-14 * alone
+
+    class Branch:  # (the points of a branch)
+        pass
+
+    branch = Branch()
+    branch.points = together
+    H, K = deferred.hb.harmonics, deferred.hb.K
+    clamp = _clamp_amplitudes(branch, model.S, model.iw, H)
+    for value, p in zip(clamp, together, strict=True):
+        one_by_one = np.max(trig_max_abs(model.S @ p.z[:-1].reshape(-1, K)[model.iw], H))
+        assert abs(value - one_by_one) <= 1e-14 * one_by_one
+
+
 def test_span_maximum_refines_only_candidates_and_equals_the_full_refinement(monkeypatch):
     """The span maximum refines the time maximum only at grid points whose sampled one is
     within sampled_fraction of the largest: the same value as refining all 401, to the

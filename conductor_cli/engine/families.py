@@ -584,7 +584,7 @@ def compute_families(case: Case, progress: Progress | None = None) -> Families:
 def _with_span_maxima(problem: PeriodicOrbitProblem, result: Families) -> Families:
     """``result`` with the span maximum of every orbit that was traced without it
     (:meth:`PeriodicOrbitProblem.with_span_maximum`)."""
-    branches = tuple(replace(b, points=tuple(problem.with_span_maximum(p) for p in b.points))
+    branches = tuple(replace(b, points=tuple(problem.with_span_maxima(b.points)))
                      for b in result.branches)
     return replace(result, branches=branches)
 

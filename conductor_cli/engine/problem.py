@@ -571,10 +571,11 @@ class PeriodicOrbitProblem:
         C, omega = self.hb.split(z)
         H = self.hb.harmonics
         m = self._model(omega_s)
-        amp, phase = trig_max_abs(C[m.lock_in_index], H, return_phase=True)
-        amp = float(amp)
+        # the lock-in coordinate and the strokes in one call (the cost is per call)
+        rows = np.vstack([C[m.lock_in_index][None, :], C[m.iv] - m.S @ C[m.iw]])
+        maxima, phases = trig_max_abs(rows, H, return_phase=True)
+        amp, phase, strokes = float(maxima[0]), float(phases[0]), maxima[1:]
         w_at_max = fourier_basis(H, [phase])[0] @ C[m.lock_in_index]
-        strokes = trig_max_abs(C[m.iv] - m.S @ C[m.iw], H)
         if m.N == 1:
             disp = amp * 1.0  # w(xi) = w_i sin(i pi xi), one mode: max |w_i| at an antinode
         elif not span or self.defer_span:
@@ -594,15 +595,28 @@ class PeriodicOrbitProblem:
     def with_span_maximum(self, p: OrbitPoint) -> OrbitPoint:
         """``p`` with its span maximum where it was left out (nan, N > 1): the value
         :meth:`observables` gives with ``span`` (the same function of the orbit)."""
-        obs = p.observables
-        if obs is None or not np.isnan(obs.displacement_max):
-            return p
-        m = self._model(p.omega_s)
-        if m.N == 1:
-            return p
-        C, _ = self.hb.split(p.z)
-        return replace(p, observables=replace(
-            obs, displacement_max=_span_maximum(C[m.iw], self.hb.harmonics, m)))
+        return self.with_span_maxima([p])[0]
+
+    def with_span_maxima(self, points) -> list[OrbitPoint]:
+        """:meth:`with_span_maximum` of each point, the span grid's stage for all of them
+        at once (:func:`_span_maxima`; the same function of each orbit)."""
+        points = list(points)
+        todo = [k for k, p in enumerate(points)
+                if p.observables is not None and np.isnan(p.observables.displacement_max)
+                and self._model(p.omega_s).N > 1]
+        if not todo:
+            return points
+        H = self.hb.harmonics
+        groups: dict[int, list[int]] = {}
+        for k in todo:  # (one model per point: the axis's at its value, else one)
+            groups.setdefault(id(self._model(points[k].omega_s)), []).append(k)
+        for ks in groups.values():
+            m = self._model(points[ks[0]].omega_s)
+            values = _span_maxima([self.hb.split(points[k].z)[0][m.iw] for k in ks], H, m)
+            for k, value in zip(ks, values, strict=True):
+                points[k] = replace(points[k], observables=replace(
+                    points[k].observables, displacement_max=value))
+        return points
 
     def hopf_orbit(self, hopf) -> OrbitPoint:
         """The zero-amplitude 'orbit' at a Hopf point (hopf.HopfPoint), with multipliers
@@ -667,6 +681,35 @@ def _span_maximum(Cw: np.ndarray, H: int, model) -> float:
     if 0 < k < len(xi) - 1:
         disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, model)
     return disp
+
+
+def _span_maxima(Cws: list[np.ndarray], H: int, model) -> list[float]:
+    """:func:`_span_maximum` of each of ``Cws``: the 401-point grid's time maxima of all the
+    orbits in one pass (:func:`_largest_time_maxima`), then each refined in its bracket."""
+    xi, shapes = model.span_grid
+    out = []
+    for Cw, (k, disp, _) in zip(Cws, _largest_time_maxima(
+            np.matmul(shapes[None, :, :], np.stack(Cws)), H), strict=True):
+        if 0 < k < len(xi) - 1:
+            disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, model)
+        out.append(disp)
+    return out
+
+
+def _largest_time_maxima(rows: np.ndarray, H: int) -> list[tuple[int, float, float]]:
+    """:func:`_largest_time_maximum` of each stack rows[p] (P, m, K), the candidates of all
+    in one :func:`trig_max_abs` call (its cost is per call)."""
+    P, m, K = rows.shape
+    sampled = trig_sampled_max_abs(rows.reshape(P * m, K), H).reshape(P, m)
+    keep = ~(sampled < sampled_fraction(H) * (1.0 - 1e-12) * sampled.max(axis=1)[:, None])
+    owner, index = np.nonzero(keep)
+    vals, phases = trig_max_abs(rows[owner, index], H, return_phase=True)
+    out = []
+    for p in range(P):
+        sel = np.flatnonzero(owner == p)
+        best = sel[int(np.argmax(vals[sel]))]
+        out.append((int(index[best]), float(vals[best]), float(phases[best])))
+    return out
 
 
 def _largest_time_maximum(rows: np.ndarray, H: int) -> tuple[int, float, float]:

@@ -248,11 +248,12 @@ def _clamp_amplitudes(branch, S: np.ndarray, iw, harmonics: int) -> np.ndarray:
     from conductor_cli.engine.harmonic_balance import trig_max_abs
 
     K = 2 * harmonics + 1
-    out = []
-    for p in branch.points:
-        C = np.asarray(p.z[:-1]).reshape(-1, K)
-        out.append(float(np.max(trig_max_abs(S @ C[iw], harmonics))))
-    return np.asarray(out)
+    if not branch.points:
+        return np.zeros(0)
+    # every point's damper rows in one call (its cost is per call, not per row)
+    rows = np.stack([S @ np.asarray(p.z[:-1]).reshape(-1, K)[iw] for p in branch.points])
+    P, n = rows.shape[:2]
+    return np.max(trig_max_abs(rows.reshape(P * n, K), harmonics).reshape(P, n), axis=1)
 
 
 def envelope_compute(case, progress=None):
