@@ -11,6 +11,7 @@ from conductor_cli.engine.branch_switching import DoubledBalance
 from conductor_cli.engine.case import Case
 from conductor_cli.engine.families import compute_families
 from conductor_cli.engine.half_wave import (
+    SYMMETRY_TOL,
     HalfWaveJacobian,
     is_half_wave_symmetric,
     parity_columns,
@@ -132,6 +133,17 @@ def test_asymmetric_orbits_take_the_dense_systems(both_ways):
     C = z[:-1].reshape(hb.n_states, hb.K)
     C[0, even[1]] = 1e-6 * np.max(np.abs(C))
     assert not is_half_wave_symmetric(hb, z)
+    # the threshold: SYMMETRY_TOL of the orbit, velocity rows divided by omega
+    S = p.z[:-1].reshape(hb.n_states, hb.K).copy()
+    S[hb.model.d:] /= p.z[-1]
+    size = np.linalg.norm(S)
+    for factor, symmetric in ((0.5, True), (2.0, False)):
+        z = p.z.copy()
+        z[even[1]] = factor * SYMMETRY_TOL * size  # (state 0 is a position)
+        assert is_half_wave_symmetric(hb, z) == symmetric
+        z = p.z.copy()
+        z[hb.model.d * hb.K + even[1]] = factor * SYMMETRY_TOL * size * p.z[-1]  # a velocity
+        assert is_half_wave_symmetric(hb, z) == symmetric
     assert isinstance(halves.jacobian(hb, z, p.omega_s)[1], np.ndarray)
     _, Ah = halves.jacobian(hb, p.z, p.omega_s)
     row = np.ones(Ah.shape[1])

@@ -231,3 +231,24 @@ def test_a_non_finite_structured_system_is_not_factored_and_warns_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert factor_structured(J) is None
+
+
+def test_lapack_calls_give_scipy_s_lu_factors_and_solves():
+    """lu_with_sign (getrf) and solve_lu (getrs) against scipy's lu_factor and lu_solve:
+    the same bits, real and complex right-hand sides, one and several columns; the sign of
+    the determinant against slogdet; a singular matrix gives None."""
+    from scipy.linalg import lu_factor, lu_solve
+
+    from conductor_cli.engine.linear_solver import lu_with_sign, solve_lu
+
+    rng = np.random.default_rng(11)
+    for n in (1, 7, 122):
+        M = rng.standard_normal((n, n))
+        lu, piv, sign = lu_with_sign(M)
+        ref = lu_factor(M, check_finite=False)
+        assert np.array_equal(lu, ref[0]) and np.array_equal(piv, ref[1])
+        assert sign == np.linalg.slogdet(M)[0]
+        for rhs in (rng.standard_normal(n), rng.standard_normal((n, 3)),
+                    rng.standard_normal(n) + 1j * rng.standard_normal(n)):
+            assert np.array_equal(solve_lu(lu, piv, rhs), lu_solve(ref, rhs, check_finite=False))
+    assert lu_with_sign(np.zeros((3, 3))) is None

@@ -43,10 +43,9 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lu_solve
 
 from conductor_cli.engine.harmonic_balance import HarmonicBalance
-from conductor_cli.engine.linear_solver import lu_with_sign
+from conductor_cli.engine.linear_solver import lu_with_sign, solve_lu
 
 #: largest even-harmonic part of a half-wave symmetric orbit, relative to the orbit (the
 #: coefficients' Frobenius norm with velocity rows divided by omega)
@@ -77,7 +76,7 @@ class _Layout:
 
     odd_positions: np.ndarray  # the odd block's dense rows / columns (then n, n + 1)
     even_positions: np.ndarray
-    even_mask: np.ndarray  # (K,) True at the even-harmonic columns
+    even_per_state: int  # even-harmonic coefficients of a state (the mean included)
     blocks: tuple  # per parity: (columns, the half-period weights, the flat positions of
     #                the omega D entries in the block, their D values)
     phase: int  # the phase row's 1 in the odd block (flat position)
@@ -111,12 +110,10 @@ def _layout(harmonics: int, n_samples: int, n_states: int, phase_index: int) -> 
         if cols is odd:
             j, col = divmod(phase_index, K)
             phase = m * width + j * k + int(np.flatnonzero(cols == col)[0])
-    mask = np.zeros(K, dtype=bool)
-    mask[even] = True
     n = n_states * K
     out = _Layout(np.concatenate([(base + odd[None, :]).ravel(), [n, n + 1]]),
-                  (base + even[None, :]).ravel(), mask, tuple(blocks), phase)
-    for a in (out.odd_positions, out.even_positions, out.even_mask):
+                  (base + even[None, :]).ravel(), int(even.size), tuple(blocks), phase)
+    for a in (out.odd_positions, out.even_positions):
         a.flags.writeable = False
     return out
 
@@ -130,15 +127,15 @@ def is_half_wave_symmetric(hb: HarmonicBalance, z: np.ndarray) -> bool:
     (velocity rows divided by omega), in a harmonic balance that :func:`splits`."""
     if np.iscomplexobj(z) or not splits(hb):
         return False
-    C, omega = hb.split(z)
-    E = C[:, _layout_of(hb).even_mask]
-    rows, even = np.einsum("ak,ak->a", C, C), np.einsum("ak,ak->a", E, E)
-    if omega > 0:
-        d = hb.model.d
-        rows[d:] /= omega * omega
-        even[d:] /= omega * omega
-    size = float(np.sum(rows))
-    return bool(np.isfinite(size)) and float(np.sum(even)) <= SYMMETRY_TOL**2 * size
+    layout, omega, d = _layout_of(hb), float(z[-1]), hb.model.d
+    split, even_split = d * hb.K, d * layout.even_per_state
+    pos, vel = z[:split], z[split:-1]  # positions, then velocities (state-major)
+    e = z[layout.even_positions]
+    ep, ev = e[:even_split], e[even_split:]
+    scale = 1.0 / (omega * omega) if omega > 0 else 1.0
+    size = float(pos @ pos + scale * (vel @ vel))
+    even = float(ep @ ep + scale * (ev @ ev))
+    return bool(np.isfinite(size)) and even <= SYMMETRY_TOL**2 * size
 
 
 def dense_positions(hb: HarmonicBalance) -> tuple[np.ndarray, np.ndarray]:
@@ -217,10 +214,8 @@ class HalfWaveFactors:
     def solve(self, rhs: np.ndarray) -> np.ndarray | None:
         """x with M x = rhs (dense ordering); None when the result is not finite."""
         x = np.empty(self.size, dtype=np.result_type(rhs, float))
-        x[self.odd_positions] = lu_solve(self.odd_lu, rhs[self.odd_positions],
-                                         check_finite=False)
-        x[self.even_positions] = lu_solve(self.even_lu, rhs[self.even_positions],
-                                          check_finite=False)
+        x[self.odd_positions] = solve_lu(*self.odd_lu, rhs[self.odd_positions])
+        x[self.even_positions] = solve_lu(*self.even_lu, rhs[self.even_positions])
         return x if np.all(np.isfinite(x)) else None
 
 

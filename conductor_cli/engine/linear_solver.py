@@ -111,6 +111,19 @@ def lu_with_sign(M: np.ndarray):
     return lu, piv, sign
 
 
+def solve_lu(lu: np.ndarray, piv: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x with M x = rhs from M's factors (lu, piv) of :func:`lu_with_sign`: LAPACK's getrs
+    (what scipy's lu_solve calls, the same bits, without its wrapper: 6 instead of 25 us on
+    122 unknowns); a complex right-hand side with real factors through lu_solve."""
+    if np.iscomplexobj(rhs) and not np.iscomplexobj(lu):
+        return lu_solve((lu, piv), rhs, check_finite=False)
+    getrs, = get_lapack_funcs(("getrs",), (lu, rhs))
+    x, info = getrs(lu, piv, rhs)
+    if info < 0:
+        raise ValueError(f"getrs: argument {-info} is illegal")
+    return x
+
+
 def factor_structured(J: StructuredJacobian) -> StructuredFactors | None:
     """Factor a square structured system; None when it is numerically singular."""
     if J.shape[0] != J.shape[1]:

@@ -28,7 +28,6 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from scipy.linalg import lu_solve
 
 from conductor_cli.engine.floquet import FloquetResult, floquet_from_monodromy, magnus_monodromy
 from conductor_cli.engine.half_wave import (
@@ -50,6 +49,7 @@ from conductor_cli.engine.linear_solver import (
     StructuredSchur,
     lu_with_sign,
     resolve_linear_solver,
+    solve_lu,
 )
 from conductor_cli.engine.reduced_floquet import reduced_floquet
 from conductor_cli.engine.settings import SolverSettings
@@ -151,7 +151,7 @@ class LUFactors:
 
     def solve(self, rhs: np.ndarray) -> np.ndarray | None:
         """x with M x = rhs; None when the result is not finite."""
-        x = lu_solve((self.lu, self.piv), rhs, check_finite=False)
+        x = solve_lu(self.lu, self.piv, rhs)
         return x if np.all(np.isfinite(x)) else None
 
 
