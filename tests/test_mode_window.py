@@ -254,11 +254,13 @@ def test_a_deferred_span_maximum_is_the_one_observables_gives():
     assert one.with_span_maximum(p) is p and np.isfinite(p.observables.displacement_max)
 
 
-def test_span_maxima_of_many_orbits_at_once_equal_one_at_a_time():
-    """with_span_maxima (the span grid's stage of all the orbits in one pass) against
+def test_span_maxima_of_many_orbits_at_once_equal_one_at_a_time(monkeypatch):
+    """with_span_maxima (the stages of all the orbits in one pass) against
     with_span_maximum one orbit at a time: the same values to 1e-14 (the rounding of the
-    batched products), points that have one kept as they are; and the clamp motion of a
-    branch's points in one call against one point at a time."""
+    batched products), Newton's point accepted as often (the nested grids as rarely),
+    points that have one kept as they are; and the clamp motion of a branch's points in one
+    call against one point at a time."""
+    from conductor_cli.engine import problem as problem_module
     from conductor_cli.engine.harmonic_balance import trig_max_abs
     from conductor_cli.engine.problem import PeriodicOrbitProblem
     from conductor_cli.study.envelope import _clamp_amplitudes
@@ -275,11 +277,21 @@ def test_span_maxima_of_many_orbits_at_once_equal_one_at_a_time():
         u[-2:] = [3.0e5, 3.0e5]
         points.append(deferred.make_point(u, with_floquet=False))
     points[3] = deferred.with_span_maximum(points[3])
+    grids = problem_module._nested_grids
+    calls = []
+
+    def counted(*args):
+        calls.append(1)
+        return grids(*args)
+
+    monkeypatch.setattr(problem_module, "_nested_grids", counted)
     together = deferred.with_span_maxima(points)
+    batched = len(calls)
     assert together[3] is points[3]
     for p, q in zip(together, points, strict=True):
         alone = deferred.with_span_maximum(q).observables.displacement_max
         assert abs(p.observables.displacement_max - alone) <= 1e-14 * alone
+    assert batched == len(calls) - batched < len(points) - 1  # (point 3 kept, not redone)
 
     class Branch:  # (the points of a branch)
         pass

@@ -684,15 +684,40 @@ def _span_maximum(Cw: np.ndarray, H: int, model) -> float:
 
 
 def _span_maxima(Cws: list[np.ndarray], H: int, model) -> list[float]:
-    """:func:`_span_maximum` of each of ``Cws``: the 401-point grid's time maxima of all the
-    orbits in one pass (:func:`_largest_time_maxima`), then each refined in its bracket."""
+    """:func:`_span_maximum` of each of ``Cws``, every stage of all the orbits in one pass
+    where it takes time maxima (:func:`trig_max_abs` costs per call): the 401-point grid,
+    the first 33-point grid of each bracket, and the global check at Newton's points
+    (:func:`_refine_span_max`'s steps, the same function of each orbit)."""
     xi, shapes = model.span_grid
-    out = []
-    for Cw, (k, disp, _) in zip(Cws, _largest_time_maxima(
-            np.matmul(shapes[None, :, :], np.stack(Cws)), H), strict=True):
-        if 0 < k < len(xi) - 1:
-            disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, model)
-        out.append(disp)
+    first = _largest_time_maxima(np.matmul(shapes[None, :, :], np.stack(Cws)), H)
+    out = [disp for _, disp, _ in first]
+    inner = [p for p, (k, _, _) in enumerate(first) if 0 < k < len(xi) - 1]
+    if not inner:
+        return out
+    grids = []
+    for p in inner:
+        k = first[p][0]
+        grids.append((_bracket_shapes(model, xi[k - 1], xi[k + 1]),
+                      np.linspace(xi[k - 1], xi[k + 1], 33)))
+    second = _largest_time_maxima(np.stack([sh.values(g) @ Cws[p] for p, (sh, g)
+                                            in zip(inner, grids, strict=True)]), H)
+    pending = []  # (orbit, shapes, bracket, best so far, Newton's point or None)
+    for p, (sh, g), (k, value, phase) in zip(inner, grids, second, strict=True):
+        h = g[1] - g[0]
+        lo, hi = g[k] - h, g[k] + h
+        point = (None if sh.derivatives is None
+                 else _newton_span_point(Cws[p], H, float(g[k]), phase, lo, hi, sh))
+        pending.append((p, sh, lo, hi, max(out[p], value), point))
+    checked = [i for i, entry in enumerate(pending) if entry[5] is not None]
+    glob = trig_max_abs(np.vstack([pending[i][1].values(np.array([pending[i][5][0]]))
+                                   @ Cws[pending[i][0]] for i in checked]), H) if checked else ()
+    found = {i: float(g) for i, g in zip(checked, glob, strict=True)
+             if g <= pending[i][5][2] * (1.0 + 1e-12)}
+    for i, (p, sh, lo, hi, best, _) in enumerate(pending):
+        if i in found and found[i] >= best * (1.0 - 1e-13):
+            out[p] = max(best, found[i])
+        else:
+            out[p] = _nested_grids(Cws[p], H, lo, hi, best, sh, 5)
     return out
 
 
@@ -737,16 +762,28 @@ def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
     largest value on the Aster 570 envelope, j = 27..190), unless a damper point, where they
     have a kink, lies in it."""
     shapes = _bracket_shapes(model, lo, hi)
-    for level in range(6):
+    xi = np.linspace(lo, hi, 33)
+    k, value, phase = _largest_time_maximum(shapes.values(xi) @ Cw, H)
+    best = max(best, value)
+    h = xi[1] - xi[0]
+    lo, hi = xi[k] - h, xi[k] + h
+    if shapes.derivatives is not None:
+        found = _newton_span_max(Cw, H, float(xi[k]), phase, lo, hi, shapes)
+        if found is not None and found >= best * (1.0 - 1e-13):
+            return max(best, found)
+    return _nested_grids(Cw, H, lo, hi, best, shapes, 5)
+
+
+def _nested_grids(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
+                  shapes: BracketShapes, levels: int) -> float:
+    """The largest of ``best`` and the time maxima on ``levels`` nested 33-point grids over
+    [lo, hi], each two spacings around the best point of the one before."""
+    for _ in range(levels):
         xi = np.linspace(lo, hi, 33)
-        k, value, phase = _largest_time_maximum(shapes.values(xi) @ Cw, H)
+        k, value, _ = _largest_time_maximum(shapes.values(xi) @ Cw, H)
         best = max(best, value)
         h = xi[1] - xi[0]
         lo, hi = xi[k] - h, xi[k] + h
-        if level == 0 and shapes.derivatives is not None:
-            found = _newton_span_max(Cw, H, float(xi[k]), phase, lo, hi, shapes)
-            if found is not None and found >= best * (1.0 - 1e-13):
-                return max(best, found)
     return best
 
 
@@ -760,6 +797,18 @@ def _newton_span_max(Cw: np.ndarray, H: int, xi: float, theta: float, lo: float,
     definite), when the steps do not fall below 1e-13 within ``iterations``, or when the
     global time maximum at the final xi exceeds the one Newton found by more than 1e-12 (the
     time maximum has moved to another phase there: a kink the grids handle)."""
+    point = _newton_span_point(Cw, H, xi, theta, lo, hi, shapes, iterations)
+    if point is None:
+        return None
+    row = shapes.values(np.array([point[0]])) @ Cw  # (1, K): w(xi, .) in theta
+    glob = float(trig_max_abs(row, H)[0])
+    return glob if glob <= point[2] * (1.0 + 1e-12) else None
+
+
+def _newton_span_point(Cw: np.ndarray, H: int, xi: float, theta: float, lo: float,
+                       hi: float, shapes: BracketShapes, iterations: int = 12):
+    """(xi, theta, |w| there) of :func:`_newton_span_max`'s Newton iteration, before its
+    global check in theta; None where it gives None before that check."""
     h = np.arange(1, H + 1)
     for _ in range(iterations):
         p0, p1, p2 = shapes.derivatives(xi)
@@ -781,9 +830,7 @@ def _newton_span_max(Cw: np.ndarray, H: int, xi: float, theta: float, lo: float,
             return None
         if abs(step[0]) <= 1e-13 and abs(step[1]) <= 1e-13:
             row = shapes.values(np.array([xi])) @ Cw  # (1, K): w(xi, .) in theta
-            local = abs(float(row[0] @ fourier_basis(H, [theta])[0]))
-            glob = float(trig_max_abs(row, H)[0])
-            return glob if glob <= local * (1.0 + 1e-12) else None
+            return xi, theta, abs(float(row[0] @ fourier_basis(H, [theta])[0]))
     return None
 
 
