@@ -167,8 +167,10 @@ class ConductorModel:
         r^2) on the v columns) and the self-damping term's change from rest; the springs'
         3 gamma r^2 in the damper rows; -6 omega_s G q q' and -3 omega_s G q^2 in the wake
         row. The same derivatives as :meth:`jacobian_direct` (which forms every entry, and
-        gives the rest Jacobian) to rounding, with a fifth of its operations. Complex x,
-        omega_s or parameters give a complex result (complex-step derivatives)."""
+        gives the rest Jacobian) to rounding; faster where the states are many (measured at
+        24 states: 417 against 647 us at the 144 Gauss nodes of a half-period monodromy,
+        the same at 12 samples). Complex x, omega_s or parameters give a complex result
+        (complex-step derivatives)."""
         p = self.params
         dt = self._dtype(x, omega_s)
         x = np.asarray(x, dtype=dt)
