@@ -203,8 +203,10 @@ def test_trivial_jacobians_equal_the_jacobian_at_rest_bit_for_bit(p):
     batch = model.trivial_jacobians(grid)
     assert batch.shape == (grid.size, model.n_states, model.n_states)
     for J, ws in zip(batch, grid, strict=True):
-        full = model.jacobian(np.zeros(model.n_states), ws)
+        # against the entry-by-entry form (jacobian itself starts from trivial_jacobians)
+        full = model.jacobian_direct(np.zeros(model.n_states), ws)
         assert np.array_equal(J, full)  # same operations: a Hopf scan is unchanged
+        assert np.array_equal(model.jacobian(np.zeros(model.n_states), ws), full)
 
 
 @pytest.mark.parametrize("p", [*JAC_SETS, *_trivial_jacobian_models()])
