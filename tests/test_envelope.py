@@ -204,7 +204,7 @@ def test_the_plot_draws_every_run_of_every_branch_solid_or_dashed():
     """envelope.png's thin lines: each branch's stable runs in the solid collection and its
     unstable runs in the dashed one, each run carried on to the next run's first point (so
     the line is unbroken; a branch's last run of one point adds a point, no length)."""
-    from conductor_cli.study.envelope_plot import _branch_lines
+    from conductor_cli.study.envelope_plot import _branch_arrays, _branch_lines
     from conductor_cli.study.plotting import plt
 
     v = [1.0, 2.0, 3.0, 2.0, 1.5, 4.0]
@@ -213,7 +213,7 @@ def test_the_plot_draws_every_run_of_every_branch_solid_or_dashed():
               6: _branch([2.4, 2.6], [0.5, 0.7], [True, True], 6)}
     fig, ax = plt.subplots()
     try:
-        _branch_lines(ax, frames, "amplitude_mm", None)
+        _branch_lines(ax, _branch_arrays(frames), "amplitude_mm", None)
         solid, dashed = ax.collections
         runs = {"solid": [s.tolist() for s in solid.get_segments()],
                 "dashed": [s.tolist() for s in dashed.get_segments()]}

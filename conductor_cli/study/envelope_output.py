@@ -100,25 +100,36 @@ def _segment_rows(v: np.ndarray, q: np.ndarray, stable: np.ndarray, boundary: np
     return np.concatenate(idx), np.concatenate(vals), np.concatenate(stab)
 
 
-def orbits_on_grid(frame: pd.DataFrame, grid: np.ndarray, mode: int) -> pd.DataFrame:
-    """The stable orbits of one mode's branches at the grid speeds (module docs)."""
-    parts = []
+def _orbit_rows(frame: pd.DataFrame, grid: np.ndarray):
+    """(grid index, branch, interpolated quantities) of the stable orbits of each of one
+    mode's branches at the grid speeds, branch by branch (module docs)."""
     for branch_id, b in frame.groupby("branch", sort=True):
         v = b["wind_speed"].to_numpy(float)
         q = b[list(INTERPOLATED)].to_numpy(float)
         stable = b["stable"].astype(str).str.lower().eq("true").to_numpy()
         boundary = (b["stability"].astype(str) == "boundary").to_numpy()
         gi, vals, stab = _segment_rows(v, q, stable, boundary, grid)
-        if gi.size == 0 or not np.any(stab):
-            continue
-        df = pd.DataFrame(vals[stab], columns=list(INTERPOLATED))
-        df.insert(0, "grid_index", gi[stab])
-        df.insert(1, "mode", mode)
-        df.insert(2, "branch", int(branch_id))
-        parts.append(df)
-    if not parts:
+        if gi.size and np.any(stab):
+            yield gi[stab], int(branch_id), vals[stab]
+
+
+def _orbits_frame(rows) -> pd.DataFrame:
+    """The frame of :func:`orbits_on_grid` from (grid index, mode, branch, quantities)
+    rows, in their order."""
+    if not rows:
         return pd.DataFrame(columns=["grid_index", "mode", "branch", *INTERPOLATED])
-    return pd.concat(parts, ignore_index=True)
+    df = pd.DataFrame(np.concatenate([v for *_, v in rows]), columns=list(INTERPOLATED))
+    df.insert(0, "grid_index", np.concatenate([gi for gi, *_ in rows]))
+    df.insert(1, "mode", np.concatenate([np.full(gi.size, m, dtype=np.int64)
+                                          for gi, m, *_ in rows]))
+    df.insert(2, "branch", np.concatenate([np.full(gi.size, b, dtype=np.int64)
+                                            for gi, _, b, _ in rows]))
+    return df
+
+
+def orbits_on_grid(frame: pd.DataFrame, grid: np.ndarray, mode: int) -> pd.DataFrame:
+    """The stable orbits of one mode's branches at the grid speeds (module docs)."""
+    return _orbits_frame([(gi, mode, b, v) for gi, b, v in _orbit_rows(frame, grid)])
 
 
 # -- the envelope table ---------------------------------------------------------------------
@@ -127,10 +138,8 @@ def envelope_table(mode_frames: dict[int, pd.DataFrame], grid: np.ndarray, D: fl
     """ENVELOPE_COLUMNS: every stable orbit at every grid speed (module docs). ``clamp`` is a
     bending.ClampConductor (None: stress and strain columns empty); ``ebm_y_mm`` the EBM
     amplitude at each grid speed (None: empty)."""
-    orbits = [orbits_on_grid(f, grid, j) for j, f in sorted(mode_frames.items())]
-    orbits = [o for o in orbits if len(o)]
-    df = (pd.concat(orbits, ignore_index=True) if orbits else
-          pd.DataFrame(columns=["grid_index", "mode", "branch", *INTERPOLATED]))
+    df = _orbits_frame([(gi, j, b, v) for j, f in sorted(mode_frames.items())
+                        for gi, b, v in _orbit_rows(f, grid)])  # (one frame for all modes)
     missing = np.setdiff1d(np.arange(grid.size), df["grid_index"].to_numpy(int))
     if missing.size:
         empty = pd.DataFrame({"grid_index": missing, "mode": pd.NA, "branch": pd.NA})

@@ -23,29 +23,37 @@ def _runs(stable: np.ndarray):
                                                                     strict=True)]
 
 
-def _branch_lines(ax, frames: dict[int, pd.DataFrame], ycol: str, clamp) -> None:
-    """Every mode's branches as thin grey lines, its stable runs solid and its unstable runs
-    dashed: two line collections (one artist each instead of one per run: the full band's
-    164 modes have about a thousand runs)."""
+def _branch_arrays(frames: dict[int, pd.DataFrame]) -> list[tuple[np.ndarray, ...]]:
+    """(wind speed, amplitude mm, frequency Hz, stable) of every branch of every mode, in
+    mode then branch order: read once for the three panels."""
+    out = []
+    for _, frame in sorted(frames.items()):
+        for _, b in frame.groupby("branch", sort=True):
+            f = (b["frequency_hz"].to_numpy(float) if "frequency_hz" in b
+                 else np.full(len(b), np.nan))
+            out.append((b["wind_speed"].to_numpy(float), b["amplitude_mm"].to_numpy(float), f,
+                        b["stable"].astype(str).str.lower().eq("true").to_numpy()))
+    return out
+
+
+def _branch_lines(ax, branches: list[tuple[np.ndarray, ...]], ycol: str, clamp) -> None:
+    """Every mode's branches (:func:`_branch_arrays`) as thin grey lines, its stable runs
+    solid and its unstable runs dashed: two line collections (one artist each instead of one
+    per run: the full band's 164 modes have about a thousand runs)."""
     from matplotlib.collections import LineCollection
 
     from conductor_cli.model.bending import clamp_bending
 
     runs: dict[bool, list[np.ndarray]] = {True: [], False: []}
-    for _, frame in sorted(frames.items()):
-        for _, b in frame.groupby("branch", sort=True):
-            v = b["wind_speed"].to_numpy(float)
-            y = b["amplitude_mm"].to_numpy(float)
-            if ycol != "amplitude_mm":
-                if clamp is None:
-                    return
-                f = b["frequency_hz"].to_numpy(float)
-                bend = clamp_bending(1e-3 * y, np.where(f > 0, f, np.nan), clamp)
-                y = (bend.microstrain_peak_to_peak if ycol == "microstrain_pp"
-                     else bend.stress_ps / 1e6)
-            stable = b["stable"].astype(str).str.lower().eq("true").to_numpy()
-            for a, z in _runs(stable):
-                runs[bool(stable[a])].append(np.column_stack([v[a:z], y[a:z]]))
+    for v, y, f, stable in branches:
+        if ycol != "amplitude_mm":
+            if clamp is None:
+                return
+            bend = clamp_bending(1e-3 * y, np.where(f > 0, f, np.nan), clamp)
+            y = (bend.microstrain_peak_to_peak if ycol == "microstrain_pp"
+                 else bend.stress_ps / 1e6)
+        for a, z in _runs(stable):
+            runs[bool(stable[a])].append(np.column_stack([v[a:z], y[a:z]]))
     for stable, segments in runs.items():
         if segments:
             ax.add_collection(LineCollection(segments, linewidths=0.5, colors="0.55",
@@ -65,8 +73,9 @@ def plot_envelope(frames, table: pd.DataFrame, ebm_y_mm, grid, study, path: Path
     panels = [("amplitude_mm", "y_max [mm]"), ("microstrain_pp", "strain [microstrain p-p]"),
               ("stress_ps_mpa", "Poffenberger-Swart stress [MPa]")]
     fig, axes = plt.subplots(3, 1, figsize=(9, 10), sharex=True)
+    branches = _branch_arrays(frames)
     for ax, (col, label) in zip(axes, panels, strict=True):
-        _branch_lines(ax, frames, col, clamp)
+        _branch_lines(ax, branches, col, clamp)
         ycol = "y_max_mm" if col == "amplitude_mm" else col
         env_y = np.full(grid.size, np.nan)
         idx = np.searchsorted(grid, top["wind_speed"].to_numpy(float))
