@@ -809,26 +809,26 @@ def _newton_span_point(Cw: np.ndarray, H: int, xi: float, theta: float, lo: floa
                        hi: float, shapes: BracketShapes, iterations: int = 12):
     """(xi, theta, |w| there) of :func:`_newton_span_max`'s Newton iteration, before its
     global check in theta; None where it gives None before that check."""
-    h = np.arange(1, H + 1)
+    h = np.arange(1, H + 1, dtype=float)
+    h2 = h * h
     for _ in range(iterations):
-        p0, p1, p2 = shapes.derivatives(xi)
-        c0, c1, c2 = p0 @ Cw, p1 @ Cw, p2 @ Cw
+        c = np.stack(shapes.derivatives(xi)) @ Cw  # rows: phi, phi', phi'' (xi) . Cw
         ch, sh = np.cos(h * theta), np.sin(h * theta)
-        e0, e1, e2 = (np.empty(2 * H + 1) for _ in range(3))
-        e0[0], e1[0], e2[0] = 1.0, 0.0, 0.0
-        e0[1::2], e0[2::2] = ch, sh
-        e1[1::2], e1[2::2] = -h * sh, h * ch
-        e2[1::2], e2[2::2] = -(h**2) * ch, -(h**2) * sh
-        sign = np.sign(c0 @ e0)
-        grad = np.array([c1 @ e0, c0 @ e1])
-        hess = np.array([[c2 @ e0, c1 @ e1], [c1 @ e1, c0 @ e2]])
-        if not (sign * hess[0, 0] < 0 and sign * hess[1, 1] < 0 and np.linalg.det(hess) > 0):
+        a, b = c[:, 1::2], c[:, 2::2]  # cosine and sine coefficients
+        w0 = c[:, 0] + a @ ch + b @ sh  # w, w_xi, w_xixi at (xi, theta)
+        w1 = b[:2] @ (h * ch) - a[:2] @ (h * sh)  # w_theta, w_xitheta
+        w_tt = -(a[0] @ (h2 * ch) + b[0] @ (h2 * sh))
+        sign = np.sign(w0[0])
+        g0, g1 = float(w0[1]), float(w1[0])  # the gradient
+        h00, h01, h11 = float(w0[2]), float(w1[1]), float(w_tt)  # the Hessian
+        det = h00 * h11 - h01 * h01
+        if not (sign * h00 < 0 and sign * h11 < 0 and det > 0):
             return None
-        step = np.linalg.solve(hess, grad)
-        xi, theta = xi - float(step[0]), theta - float(step[1])
+        step0, step1 = (h11 * g0 - h01 * g1) / det, (h00 * g1 - h01 * g0) / det
+        xi, theta = xi - step0, theta - step1
         if not lo <= xi <= hi:
             return None
-        if abs(step[0]) <= 1e-13 and abs(step[1]) <= 1e-13:
+        if abs(step0) <= 1e-13 and abs(step1) <= 1e-13:
             row = shapes.values(np.array([xi])) @ Cw  # (1, K): w(xi, .) in theta
             return xi, theta, abs(float(row[0] @ fourier_basis(H, [theta])[0]))
     return None
