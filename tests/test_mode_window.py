@@ -118,7 +118,7 @@ def test_span_maximum_of_a_window_matches_a_dense_grid(modes):
 @pytest.mark.parametrize("residual", [False, True])
 def test_span_maximum_by_newton_equals_the_nested_grids(residual, monkeypatch):
     """The span maximum's refinement by Newton's method in (xi, theta)
-    (engine/problem.py, _newton_span_max) against the five further nested grids it replaces
+    (engine/problem.py, _newton_span_point) against the five further nested grids it replaces
     (kept as its fallback): equal to 1e-13 relative on 20 random coefficient sets of a
     window 25..29 with a damper at 0.02 (and its residual mode, through the Chebyshev
     interpolant's derivatives). Newton is tried wherever the bracket holds no damper point
@@ -136,14 +136,14 @@ def test_span_maximum_by_newton_equals_the_nested_grids(residual, monkeypatch):
     sets = [scale * rng.normal(size=(model.N, 2 * H + 1)) / (1.0 + np.arange(2 * H + 1))
             for _ in range(20)]
     taken = []
-    newton = problem._newton_span_max
+    newton = problem._newton_span_point
 
     def counted(*args, **kw):
         out = newton(*args, **kw)
         taken.append(out is not None)
         return out
 
-    monkeypatch.setattr(problem, "_newton_span_max", counted)
+    monkeypatch.setattr(problem, "_newton_span_point", counted)
     fast = np.array([problem._span_maximum(Cw, H, model) for Cw in sets])
     assert len(taken) >= (10 if residual else 20) and all(taken)
     tried = len(taken)

@@ -66,8 +66,12 @@ def parity_columns(harmonics: int) -> tuple[np.ndarray, np.ndarray]:
 def splits(hb: HarmonicBalance) -> bool:
     """Whether ``hb``'s systems can split by parity: an even number of samples (sample
     s + Ns/2 at theta + pi) and the phase condition on an odd-harmonic coefficient."""
-    odd, _ = parity_columns(hb.harmonics)
-    return hb.n_samples % 2 == 0 and int(hb.phase_index % hb.K) in set(odd.tolist())
+    return _splits(hb.harmonics, hb.n_samples, int(hb.phase_index % hb.K))
+
+
+@functools.lru_cache(maxsize=64)
+def _splits(harmonics: int, n_samples: int, phase_column: int) -> bool:
+    return n_samples % 2 == 0 and phase_column in set(parity_columns(harmonics)[0].tolist())
 
 
 @dataclass(frozen=True)

@@ -674,20 +674,22 @@ class PeriodicOrbitProblem:
 def _span_maximum(Cw: np.ndarray, H: int, model) -> float:
     """max over xi in [0, 1] and one period of |w(xi, t)| = |sum_i w_i(t) phi_i(xi)| for
     N > 1 (phi_i = sin(i pi xi) over ``model.mode_numbers``, 1..N or a mode window, and the
-    residual modes' shapes): a 401-point grid in xi, refined around its maximum by
-    :func:`_refine_span_max`."""
-    xi, shapes = model.span_grid
-    k, disp, _ = _largest_time_maximum(shapes @ Cw, H)
-    if 0 < k < len(xi) - 1:
-        disp = _refine_span_max(Cw, H, xi[k - 1], xi[k + 1], disp, model)
-    return disp
+    residual modes' shapes): :func:`_span_maxima` of one orbit."""
+    return _span_maxima([Cw], H, model)[0]
 
 
 def _span_maxima(Cws: list[np.ndarray], H: int, model) -> list[float]:
-    """:func:`_span_maximum` of each of ``Cws``, every stage of all the orbits in one pass
-    where it takes time maxima (:func:`trig_max_abs` costs per call): the 401-point grid,
-    the first 33-point grid of each bracket, and the global check at Newton's points
-    (:func:`_refine_span_max`'s steps, the same function of each orbit)."""
+    """The span maximum (:func:`_span_maximum`) of each of ``Cws``: a 401-point grid in xi,
+    then, in the bracket of two spacings around its best point, a 33-point grid and
+    Newton's method in (xi, theta) from that grid's best point (:func:`_newton_span_point`)
+    with a global check in theta at its end, or, where that does not apply (no derivatives
+    of the shapes, Newton leaving the bracket, the time maximum moving to another phase),
+    five more nested 33-point grids (:func:`_nested_grids`; final bracket ~1e-10 of the
+    span). Residual modes (model/residual_modes.py) enter through their Chebyshev
+    interpolant on 17 nodes over the bracket (within 1e-9 of their largest value on the
+    Aster 570 envelope, j = 27..190), unless a damper point, where they have a kink, lies in
+    it. Every stage that takes time maxima does so for all the orbits in one call
+    (:func:`trig_max_abs` costs per call, not per row)."""
     xi, shapes = model.span_grid
     first = _largest_time_maxima(np.matmul(shapes[None, :, :], np.stack(Cws)), H)
     out = [disp for _, disp, _ in first]
@@ -741,37 +743,9 @@ def _largest_time_maximum(rows: np.ndarray, H: int) -> tuple[int, float, float]:
     """(k, max over theta of |rows[k] e(theta)|, its phase) for the row k with the largest
     time maximum (:func:`trig_max_abs`). Refined only at the rows whose sampled time maximum
     is at least the largest one times :func:`sampled_fraction`: the others' maxima are
-    below that (on the span's 401-point grid a few rows instead of all)."""
-    sampled = trig_sampled_max_abs(rows, H)
-    # (a margin for the samples' rounding; every row where the largest is not finite)
-    candidates = np.flatnonzero(~(sampled < sampled_fraction(H) * (1.0 - 1e-12)
-                                  * sampled.max()))
-    vals, phases = trig_max_abs(rows[candidates], H, return_phase=True)
-    best = int(np.argmax(vals))
-    return int(candidates[best]), float(vals[best]), float(phases[best])
-
-
-def _refine_span_max(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
-                     model) -> float:
-    """Maximum over xi in [lo, hi] of the span displacement's time maximum: a 33-point grid,
-    then Newton's method in (xi, theta) from its best point (:func:`_newton_span_max`), or,
-    where that does not apply (no derivatives of the shapes, Newton leaving the bracket, the
-    time maximum moving to another phase), five more nested 33-point grids (vectorised;
-    final bracket ~1e-10 of the span). Residual modes (model/residual_modes.py) enter
-    through their Chebyshev interpolant on 17 nodes over the bracket (within 1e-9 of their
-    largest value on the Aster 570 envelope, j = 27..190), unless a damper point, where they
-    have a kink, lies in it."""
-    shapes = _bracket_shapes(model, lo, hi)
-    xi = np.linspace(lo, hi, 33)
-    k, value, phase = _largest_time_maximum(shapes.values(xi) @ Cw, H)
-    best = max(best, value)
-    h = xi[1] - xi[0]
-    lo, hi = xi[k] - h, xi[k] + h
-    if shapes.derivatives is not None:
-        found = _newton_span_max(Cw, H, float(xi[k]), phase, lo, hi, shapes)
-        if found is not None and found >= best * (1.0 - 1e-13):
-            return max(best, found)
-    return _nested_grids(Cw, H, lo, hi, best, shapes, 5)
+    below that (on the span's 401-point grid a few rows instead of all). One stack of
+    :func:`_largest_time_maxima`."""
+    return _largest_time_maxima(rows[None], H)[0]
 
 
 def _nested_grids(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
@@ -787,28 +761,15 @@ def _nested_grids(Cw: np.ndarray, H: int, lo: float, hi: float, best: float,
     return best
 
 
-def _newton_span_max(Cw: np.ndarray, H: int, xi: float, theta: float, lo: float, hi: float,
-                     shapes: BracketShapes, iterations: int = 12) -> float | None:
-    """The local maximum of |w(xi, theta)| = |phi(xi)^T Cw e(theta)| near (xi, theta) by
-    Newton's method on its gradient (phi and its xi-derivatives from ``shapes``, e and its
-    theta-derivatives in closed form), then the time maximum at the xi found
-    (:func:`trig_max_abs`, a global search over theta), which is returned. None when an
-    iterate leaves [lo, hi] or is not a maximum (sign(w) times the Hessian not negative
-    definite), when the steps do not fall below 1e-13 within ``iterations``, or when the
-    global time maximum at the final xi exceeds the one Newton found by more than 1e-12 (the
-    time maximum has moved to another phase there: a kink the grids handle)."""
-    point = _newton_span_point(Cw, H, xi, theta, lo, hi, shapes, iterations)
-    if point is None:
-        return None
-    row = shapes.values(np.array([point[0]])) @ Cw  # (1, K): w(xi, .) in theta
-    glob = float(trig_max_abs(row, H)[0])
-    return glob if glob <= point[2] * (1.0 + 1e-12) else None
-
-
 def _newton_span_point(Cw: np.ndarray, H: int, xi: float, theta: float, lo: float,
                        hi: float, shapes: BracketShapes, iterations: int = 12):
-    """(xi, theta, |w| there) of :func:`_newton_span_max`'s Newton iteration, before its
-    global check in theta; None where it gives None before that check."""
+    """The local maximum of |w(xi, theta)| = |phi(xi)^T Cw e(theta)| near (xi, theta) by
+    Newton's method on its gradient (phi and its xi-derivatives from ``shapes``, e and its
+    theta-derivatives in closed form): (xi, theta, |w| there). None when an iterate leaves
+    [lo, hi] or is not a maximum (sign(w) times the Hessian not negative definite), or when
+    the steps do not fall below 1e-13 within ``iterations``. The caller then checks the
+    global time maximum at that xi (:func:`_span_maxima`): where it exceeds |w| by more than
+    1e-12 the time maximum has moved to another phase (a kink the grids handle)."""
     h = np.arange(1, H + 1, dtype=float)
     h2 = h * h
     for _ in range(iterations):
@@ -854,7 +815,7 @@ _RESIDUAL_BRACKETS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _bracket_shapes(model, lo: float, hi: float) -> BracketShapes:
-    """The basis functions at xi for xi in (about) [lo, hi] (see _refine_span_max)."""
+    """The basis functions at xi for xi in (about) [lo, hi] (see _span_maxima)."""
     res = getattr(model, "residual", None)
     pad = (hi - lo) / 16.0
     a, b = lo - pad, hi + pad
