@@ -7,15 +7,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conductor_cli.engine import half_wave
 from conductor_cli.engine.branch_switching import DoubledBalance
 from conductor_cli.engine.case import Case
 from conductor_cli.engine.families import compute_families
 from conductor_cli.engine.half_wave import (
     SYMMETRY_TOL,
     HalfWaveJacobian,
+    dense_positions,
     is_half_wave_symmetric,
     parity_columns,
     splits,
+    symmetric_part,
 )
 from conductor_cli.engine.problem import DenseLU, PeriodicOrbitProblem
 from conductor_cli.engine.settings import SolverSettings
@@ -152,3 +155,69 @@ def test_asymmetric_orbits_take_the_dense_systems(both_ways):
     assert np.array_equal(B, np.vstack([hb.residual_and_jacobian(p.z, p.omega_s)[1], row]))
     doubled = DoubledBalance(hb.model, 2 * hb.harmonics, 8 * hb.harmonics + 4)
     assert splits(hb) and not splits(doubled)
+
+
+@pytest.mark.xdist_group("test_half_wave")
+def test_newton_stays_in_the_symmetric_subspace(both_ways):
+    """From a perturbed orbit with even coefficients of 1e-13 of it (below SYMMETRY_TOL): the
+    fixed-omega_s Newton with the split starts from its symmetric part and ends exactly
+    symmetric (every even coefficient 0.0), never forming the even block, at the orbit the
+    unsplit Newton reaches (1e-12 of the orbit); the solve in the subspace is the whole
+    solve where the right-hand side's even part is zero, and the even block formed for the
+    determinant's sign gives the dense determinant's sign."""
+    params, split, _ = both_ways
+    model = ConductorModel(params)
+    halves = PeriodicOrbitProblem(model, omega_ref=356.0)
+    whole = PeriodicOrbitProblem(model, SolverSettings(half_wave=False), omega_ref=356.0)
+    hb = halves.hb
+    odd_pos, even_pos = dense_positions(hb)
+    rng = np.random.default_rng(11)
+    formed = []
+    real_block = half_wave._EvenBlock
+
+    class Counting(real_block):
+        @property
+        def matrix(self):
+            formed.append(1)
+            return real_block.matrix.__get__(self)
+
+    for p in _points(split["lock-in"], 6)[1:4]:  # (the first: a Hopf point's tiny orbit)
+        z0 = p.z * (1.0 + 1e-4 * rng.standard_normal(p.z.size))
+        S = p.z[:-1].reshape(hb.n_states, hb.K).copy()
+        S[model.d:] /= p.z[-1]  # (the size SYMMETRY_TOL is measured against)
+        positions = even_pos[even_pos < model.d * hb.K]
+        z0[positions] = 0.1 * SYMMETRY_TOL * np.linalg.norm(S) / np.sqrt(positions.size)
+        assert is_half_wave_symmetric(hb, z0) and np.any(z0[even_pos] != 0.0)
+        formed.clear()
+        half_wave._EvenBlock = Counting
+        try:
+            z, ok, _ = halves.correct_fixed(z0, p.omega_s)
+        finally:
+            half_wave._EvenBlock = real_block
+        assert ok and not formed
+        assert np.all(z[even_pos] == 0.0)
+        zw, okw, _ = whole.correct_fixed(z0, p.omega_s)
+        assert okw and np.linalg.norm(z - zw) <= 1e-12 * np.linalg.norm(zw)
+        # the subspace solve against the whole one, and the lazily formed sign
+        _, Ah = DenseLU(half_wave=True).jacobian(hb, z, p.omega_s)
+        fh = DenseLU(half_wave=True).factor(Ah.without_parameter())
+        rhs = rng.standard_normal(hb.n_unknowns)
+        rhs[even_pos] = 0.0
+        x_sym, x_all = fh.solve_symmetric(rhs), fh.solve(rhs)
+        assert np.all(x_sym[even_pos] == 0.0) and np.allclose(x_sym, x_all, rtol=0, atol=0)
+        dense = DenseLU().factor(hb.residual_and_jacobian(z, p.omega_s)[1][:, :-1])
+        assert fh.det_sign == dense.det_sign
+
+
+def test_symmetric_part_zeroes_the_even_coefficients_only():
+    """symmetric_part: a copy with the even-harmonic coefficients (mean included) 0, the odd
+    ones and omega unchanged."""
+    problem = PeriodicOrbitProblem(ConductorModel(ModelParams()), omega_ref=356.0)
+    hb = problem.hb
+    odd_pos, even_pos = dense_positions(hb)
+    z = np.arange(1.0, hb.n_unknowns + 1.0)
+    s = symmetric_part(hb, z)
+    assert s is not z and np.all(s[even_pos] == 0.0)
+    keep = np.setdiff1d(np.arange(z.size), even_pos)
+    assert np.array_equal(s[keep], z[keep]) and s[-1] == z[-1]
+    assert np.array_equal(z, np.arange(1.0, hb.n_unknowns + 1.0))  # (the input untouched)

@@ -22,11 +22,19 @@ determinant) the system is diag(M_odd, M_even), so
 M_odd has n_states 2 ceil(H/2) + 1 or + 2 rows (omega; and omega_s with a border), M_even
 n_states (2 floor(H/2) + 1): at H = 5 and 20 states 122 and 100 instead of 222, a quarter of
 the LU flops; the same-parity sums need the Jacobian at the first half of the samples only
-(twice their sum). The residual is the full one. The even block is solved too (its
-right-hand side is rounding-sized at a symmetric orbit), so an iteration is the dense one
-up to the rounding of the blocks left out; det M_even changes sign at a symmetry-breaking
-branch point, as det M does. A matrix of this kind is :class:`HalfWaveJacobian`;
-``toarray()`` gives the dense one.
+(twice their sum). The residual is the full one. A matrix of this kind is
+:class:`HalfWaveJacobian`; ``toarray()`` gives the dense one.
+
+**Newton in the symmetric subspace.** The symmetric orbits form an invariant subspace of
+the Newton map (its residual's even part vanishes there, and M_even only maps even parts),
+so the Newton iterations, chord steps and tangents of a symmetric family are solved with
+M_odd alone (:meth:`HalfWaveFactors.solve_symmetric`), from a start whose even
+coefficients are set to zero (:func:`symmetric_part`; they were below SYMMETRY_TOL of it):
+the iterates stay exactly symmetric, where the whole system's solve would add
+rounding-sized even parts. M_even is then formed and factored only where its determinant's
+sign is asked for (once per continuation step: the branch-point test, det M_even changes
+sign at a symmetry-breaking branch point as det M does) or a solve with a right-hand side of
+either parity (:meth:`HalfWaveFactors.solve`) needs it.
 
 **The monodromy is the square of the half-period one**: A(t + T/2) = Df(-x(t)) = A(t), so
 Phi(T) = Phi(T/2)^2 (:func:`half_period_monodromy`), with the same Magnus steps over the
@@ -81,8 +89,8 @@ class _Layout:
     odd_positions: np.ndarray  # the odd block's dense rows / columns (then n, n + 1)
     even_positions: np.ndarray
     even_per_state: int  # even-harmonic coefficients of a state (the mean included)
-    blocks: tuple  # per parity: (columns, the half-period weights, the flat positions of
-    #                the omega D entries in the block, their D values)
+    blocks: tuple  # per parity: (columns, the half-period weights, the rows and columns
+    #                of the omega D entries in the block, their D values)
     phase: int  # the phase row's 1 in the odd block (flat position)
 
 
@@ -105,13 +113,13 @@ def _layout(harmonics: int, n_samples: int, n_states: int, phase_index: int) -> 
         k = cols.size
         G = (2.0 * P.T[:, cols, None] * E[:, None, cols]).reshape(half, k * k)
         m = n_states * k
-        width = m + 2 if cols is odd else m  # (omega, omega_s columns)
         Db = D[np.ix_(cols, cols)]
         r, c = np.nonzero(Db)
         a = np.arange(n_states)[:, None]
-        flat = ((a * k + r[None, :]) * width + a * k + c[None, :]).ravel()
-        blocks.append((cols, G, flat, np.tile(Db[r, c], n_states)))
+        rows, columns = (a * k + r[None, :]).ravel(), (a * k + c[None, :]).ravel()
+        blocks.append((cols, G, rows, columns, np.tile(Db[r, c], n_states)))
         if cols is odd:
+            width = m + 2  # (the omega and omega_s columns)
             j, col = divmod(phase_index, K)
             phase = m * width + j * k + int(np.flatnonzero(cols == col)[0])
     n = n_states * K
@@ -149,21 +157,64 @@ def dense_positions(hb: HarmonicBalance) -> tuple[np.ndarray, np.ndarray]:
     return layout.odd_positions, layout.even_positions
 
 
+class _EvenBlock:
+    """The even block of one Jacobian, formed from the Jacobian at the first half of the
+    samples and factored on first use only (:class:`HalfWaveJacobian`): a Newton iteration
+    in the symmetric subspace never needs it, a step's determinant sign once."""
+
+    def __init__(self, hb: HarmonicBalance, sample_jacobian: np.ndarray, omega: float):
+        self.hb, self.sample_jacobian, self.omega = hb, sample_jacobian, omega
+
+    @functools.cached_property
+    def matrix(self) -> np.ndarray:
+        """M_even: -sum over the half period of the same-parity products, + omega D."""
+        return _parity_block(self.hb, self.sample_jacobian, self.omega, _layout_of(self.hb)
+                             .blocks[1])
+
+    @functools.cached_property
+    def factors(self):
+        """lu_with_sign(M_even), None when it is numerically singular."""
+        return lu_with_sign(self.matrix)
+
+
+def _parity_block(hb: HarmonicBalance, J: np.ndarray, omega: float, block,
+                  out: np.ndarray | None = None) -> np.ndarray:
+    """-sum_s 2 P_b[:, s] J_s E_b[s, :] over the first half of the samples (the parity's
+    coefficients; J (n_states^2, half) the Jacobian there, the weights in ``block``) + omega
+    D on the diagonal blocks: shape (m, m), m = n_states times the parity's coefficients,
+    written into ``out`` (an (m, m) view) when given."""
+    cols, G, rows, columns, dvals = block
+    ns, k = hb.n_states, cols.size
+    m = ns * k
+    T = (J @ G).reshape(ns, ns, k, k)
+    A = np.empty((m, m)) if out is None else out
+    np.negative(T.transpose(0, 2, 1, 3), out=A.reshape(ns, k, ns, k))
+    A[rows, columns] += omega * dvals
+    return A
+
+
 @dataclass(frozen=True)
 class HalfWaveJacobian:
     """dF/d[z, omega_s] at a half-wave symmetric orbit as its parity blocks (module docs), or
     a system made of it: without the omega_s column (``parameter`` False) or with a border
     row (``border``, dense ordering). ``odd`` holds the odd coefficients' rows, the phase
-    row (and the border) by the odd coefficients' columns, omega (and omega_s); ``even`` the
-    even coefficients'. ``hb``, ``z`` and ``omega_s`` give :meth:`toarray`."""
+    row (and the border) by the odd coefficients' columns, omega (and omega_s); the even
+    coefficients' block (:attr:`even`) is formed when first needed, from the Jacobian at
+    the samples kept in ``even_block`` (shared by the systems made of this one). ``hb``,
+    ``z`` and ``omega_s`` give :meth:`toarray`."""
 
     odd: np.ndarray
-    even: np.ndarray
+    even_block: _EvenBlock
     hb: HarmonicBalance
     z: np.ndarray
     omega_s: float
     parameter: bool = True
     border: np.ndarray | None = None
+
+    @property
+    def even(self) -> np.ndarray:
+        """M_even (formed on first use)."""
+        return self.even_block.matrix
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -179,8 +230,8 @@ class HalfWaveJacobian:
 
     def without_parameter(self) -> HalfWaveJacobian:
         """dF/dz: the odd block without its omega_s column."""
-        return HalfWaveJacobian(self.odd[:, :-1], self.even, self.hb, self.z, self.omega_s,
-                                parameter=False)
+        return HalfWaveJacobian(self.odd[:, :-1], self.even_block, self.hb, self.z,
+                                self.omega_s, parameter=False)
 
     def bordered(self, row: np.ndarray) -> HalfWaveJacobian | np.ndarray:
         """[A; row]: the row's odd part bordering the odd block, or the dense bordered matrix
@@ -190,44 +241,73 @@ class HalfWaveJacobian:
         odd_pos, even_pos = dense_positions(self.hb)
         if float(np.linalg.norm(r[even_pos])) > SYMMETRY_TOL * float(np.linalg.norm(r)):
             return np.vstack([self.toarray(), r])
-        return HalfWaveJacobian(np.vstack([self.odd, r[odd_pos]]), self.even, self.hb,
+        return HalfWaveJacobian(np.vstack([self.odd, r[odd_pos]]), self.even_block, self.hb,
                                 self.z, self.omega_s, border=r[None, :].copy())
 
     def factor(self) -> HalfWaveFactors | None:
-        """LU factors of a square system (None when a block is numerically singular)."""
-        lo, le = lu_with_sign(self.odd), lu_with_sign(self.even)
-        if lo is None or le is None:
+        """LU factors of a square system (None when the odd block is numerically singular;
+        the even block is factored when a solve or the determinant's sign first needs it)."""
+        lo = lu_with_sign(self.odd)
+        if lo is None:
             return None
         odd_pos, even_pos = dense_positions(self.hb)
-        size = self.odd.shape[0] + self.even.shape[0]
-        return HalfWaveFactors(lo[:2], le[:2], float(lo[2] * le[2]), odd_pos[:self.odd.shape[0]],
-                               even_pos, size)
+        size = self.odd.shape[0] + even_pos.size
+        return HalfWaveFactors(lo[:2], float(lo[2]), self.even_block,
+                               odd_pos[:self.odd.shape[0]], even_pos, size)
 
 
 @dataclass(frozen=True)
 class HalfWaveFactors:
-    """The two blocks' LU factors; ``det_sign`` = sign(det M_odd det M_even) = sign(det M)."""
+    """The odd block's LU factors and the even block (factored on first use)."""
 
     odd_lu: tuple
-    even_lu: tuple
-    det_sign: float
+    odd_sign: float
+    even_block: _EvenBlock
     odd_positions: np.ndarray
     even_positions: np.ndarray
     size: int
 
+    @property
+    def det_sign(self) -> float:
+        """sign(det M_odd det M_even) = sign(det M); 0.0 when M_even is numerically
+        singular (det M = 0 to the LU's precision)."""
+        even = self.even_block.factors
+        return 0.0 if even is None else float(self.odd_sign * even[2])
+
     def solve(self, rhs: np.ndarray) -> np.ndarray | None:
-        """x with M x = rhs (dense ordering); None when the result is not finite."""
+        """x with M x = rhs (dense ordering); None when the result is not finite or M_even
+        is numerically singular."""
+        even = self.even_block.factors
+        if even is None:
+            return None
         x = np.empty(self.size, dtype=np.result_type(rhs, float))
         x[self.odd_positions] = solve_lu(*self.odd_lu, rhs[self.odd_positions])
-        x[self.even_positions] = solve_lu(*self.even_lu, rhs[self.even_positions])
+        x[self.even_positions] = solve_lu(even[0], even[1], rhs[self.even_positions])
         return x if np.all(np.isfinite(x)) else None
+
+    def solve_symmetric(self, rhs: np.ndarray) -> np.ndarray | None:
+        """The solution in the symmetric subspace: the odd block's solve, the even part zero
+        (module docs: a Newton update, tangent or chord step of a symmetric orbit, whose
+        right-hand side's even part is rounding; the even block is not formed). None when
+        the result is not finite."""
+        x = np.zeros(self.size, dtype=np.result_type(rhs, float))
+        x[self.odd_positions] = solve_lu(*self.odd_lu, rhs[self.odd_positions])
+        return x if np.all(np.isfinite(x)) else None
+
+
+def symmetric_part(hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
+    """z with its even-harmonic coefficients set to zero (a copy): the symmetric orbit a
+    Newton iteration in the symmetric subspace starts from."""
+    out = np.array(z, dtype=float)
+    out[_layout_of(hb).even_positions] = 0.0
+    return out
 
 
 def half_wave_jacobian(hb: HarmonicBalance, z: np.ndarray, omega_s: float
                        ) -> tuple[np.ndarray, HalfWaveJacobian]:
     """(F, dF/d[z, omega_s] as parity blocks) at a half-wave symmetric z (module docs): the
     same F as :meth:`HarmonicBalance.residual`, the blocks from the Jacobian at the first
-    half of the samples."""
+    half of the samples (the even one formed when first needed)."""
     C, omega = hb.split(z)
     ns, half = hb.n_states, hb.n_samples // 2
     layout = _layout_of(hb)
@@ -236,22 +316,14 @@ def half_wave_jacobian(hb: HarmonicBalance, z: np.ndarray, omega_s: float
     R = omega * dCdtheta - hb.model.rhs(X, omega_s) @ hb.P.T
     F = np.concatenate([R.ravel(), [C[hb.model.lock_in_index, 2]]])
     J = hb.model.jacobian(X[:, :half], omega_s).reshape(half, ns * ns).T
-    blocks = []
-    for cols, G, flat, dvals in layout.blocks:
-        k = cols.size
-        T = (J @ G).reshape(ns, ns, k, k)
-        m = ns * k
-        odd = cols is layout.blocks[0][0]
-        A = np.zeros((m + 1, m + 2) if odd else (m, m))
-        block = A[:m, :m].reshape(ns, k, ns, k)
-        np.negative(T.transpose(0, 2, 1, 3), out=block)
-        A.reshape(-1)[flat] += omega * dvals  # + omega D on the diagonal blocks
-        if odd:
-            A[:m, m] = dCdtheta[:, cols].ravel()
-            A[:m, m + 1] = -(hb.model.rhs_omega_s_derivative(X, omega_s) @ hb.P[cols].T).ravel()
-            A.reshape(-1)[layout.phase] = 1.0
-        blocks.append(A)
-    return F, HalfWaveJacobian(blocks[0], blocks[1], hb, z, float(omega_s))
+    cols = layout.blocks[0][0]
+    m = ns * cols.size
+    A = np.zeros((m + 1, m + 2))
+    _parity_block(hb, J, omega, layout.blocks[0], out=A[:m, :m])
+    A[:m, m] = dCdtheta[:, cols].ravel()
+    A[:m, m + 1] = -(hb.model.rhs_omega_s_derivative(X, omega_s) @ hb.P[cols].T).ravel()
+    A.reshape(-1)[layout.phase] = 1.0
+    return F, HalfWaveJacobian(A, _EvenBlock(hb, J, float(omega)), hb, z, float(omega_s))
 
 
 def half_period_monodromy(monodromy, period: float, steps: int) -> np.ndarray:
@@ -264,4 +336,4 @@ def half_period_monodromy(monodromy, period: float, steps: int) -> np.ndarray:
 
 __all__ = ["SYMMETRY_TOL", "HalfWaveFactors", "HalfWaveJacobian", "dense_positions",
            "half_period_monodromy", "half_wave_jacobian", "is_half_wave_symmetric",
-           "parity_columns", "splits"]
+           "parity_columns", "splits", "symmetric_part"]

@@ -92,6 +92,11 @@ class StructuredFactors:
         """x with J x = rhs (dense ordering); None when the result is not finite."""
         return solve_structured(self, rhs)
 
+    def solve_symmetric(self, rhs: np.ndarray) -> np.ndarray | None:
+        """:meth:`solve` (the structured solver does not split by the half-wave symmetry;
+        the interface of :class:`conductor_cli.engine.half_wave.HalfWaveFactors`)."""
+        return solve_structured(self, rhs)
+
 
 def lu_with_sign(M: np.ndarray):
     """(lu, piv, sign(det M)) by LAPACK's LU (getrf: the factors of scipy's lu_factor, bit
@@ -224,3 +229,7 @@ class StructuredSchur:
     def factor(self, M: StructuredJacobian) -> StructuredFactors | None:
         """Factors of M; None when M is numerically singular."""
         return factor_structured(M)
+
+    def symmetric_start(self, hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
+        """z (no symmetric subspace: the interface of ``DenseLU``)."""
+        return z

@@ -10,8 +10,12 @@ Every linear solve goes through one hook, :attr:`PeriodicOrbitProblem.linear_sol
 :class:`conductor_cli.engine.linear_solver.StructuredSchur` (block diagonal per beam mode + low
 rank, Schur complement), chosen by ``settings.linear_solver`` (:func:`linear_solver_for`). A
 solver provides ``jacobian(hb, z, omega_s)`` (F and dF/d[z, omega_s] in its own matrix type),
-``without_parameter(A)``, ``bordered(A, row)`` and ``factor(M)`` returning factors with
-``solve(rhs)`` and ``det_sign``.
+``without_parameter(A)``, ``bordered(A, row)``, ``factor(M)`` returning factors with
+``solve(rhs)``, ``solve_symmetric(rhs)`` and ``det_sign``, and ``symmetric_start(hb, z)``.
+The Newton iterations, chord steps and tangents start from ``symmetric_start`` and solve by
+``solve_symmetric``: with the half-wave split (engine/half_wave.py) a symmetric orbit's
+iteration stays in the symmetric subspace and needs the odd block only; elsewhere both are
+the plain ones.
 
 Floquet multipliers come from the monodromy matrix (Magnus), from the reduced method
 (reduced_floquet.py: a monodromy of the few strongly modulated exponents, the others by
@@ -36,6 +40,7 @@ from conductor_cli.engine.half_wave import (
     half_wave_jacobian,
     is_half_wave_symmetric,
     splits,
+    symmetric_part,
 )
 from conductor_cli.engine.harmonic_balance import (
     HarmonicBalance,
@@ -154,6 +159,11 @@ class LUFactors:
         x = solve_lu(self.lu, self.piv, rhs)
         return x if np.all(np.isfinite(x)) else None
 
+    def solve_symmetric(self, rhs: np.ndarray) -> np.ndarray | None:
+        """:meth:`solve` (a dense system is not split: the interface of
+        :class:`conductor_cli.engine.half_wave.HalfWaveFactors`)."""
+        return self.solve(rhs)
+
 
 @dataclass(frozen=True)
 class DenseLU:
@@ -185,6 +195,14 @@ class DenseLU:
             return M.factor()
         f = lu_with_sign(M)
         return None if f is None else LUFactors(f[0], f[1], float(f[2]))
+
+    def symmetric_start(self, hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
+        """The start of a Newton iteration: with ``half_wave`` a half-wave symmetric z with
+        its even coefficients set to zero (half_wave.symmetric_part: the iteration then stays
+        in the symmetric subspace, solved by the odd block alone), else z."""
+        if self.half_wave and is_half_wave_symmetric(hb, z):
+            return symmetric_part(hb, z)
+        return z
 
 
 def linear_solver_for(setting: str, hb: HarmonicBalance,
@@ -345,14 +363,14 @@ class PeriodicOrbitProblem:
         iteration (not converged) when it returns True: a caller's test that the iterate is
         diverging or heading for an orbit it already has. The last update may be a chord step
         (:meth:`_chord_ends`); a converged one counts as an iteration."""
-        z = z0.copy()
+        z = np.array(self.linear_solver.symmetric_start(self.hb, z0))
         limit = max_iter or self.settings.newton_max_iter
         it, prev = 0, np.inf
         while it < limit:
             it += 1
             F, A = self.residual_and_jacobian(z, omega_s)
             factors = self.linear_solver.factor(self.linear_solver.without_parameter(A))
-            dz = None if factors is None else factors.solve(-F)
+            dz = None if factors is None else factors.solve_symmetric(-F)
             if dz is None:
                 return z, False, it
             z = z + dz
@@ -362,7 +380,7 @@ class PeriodicOrbitProblem:
                 return z, False, it
             size = float(np.linalg.norm(self.weights[:dz.size] * dz))
             if it < limit and self._chord_ends(size, prev, z):
-                dz = factors.solve(-self.hb.residual(z, omega_s))
+                dz = factors.solve_symmetric(-self.hb.residual(z, omega_s))
                 z = z + dz  # (kept when not converged; only a converged one is counted)
                 if self.converged(dz, z):
                     return z, True, it + 1
@@ -397,14 +415,15 @@ class PeriodicOrbitProblem:
 
     def correct_fixed_amplitude(self, z0, omega_s0, index: int, value: float):
         """Newton with coefficient z[index] fixed to ``value`` and omega_s free."""
-        u = np.concatenate([z0, [omega_s0]])
+        u = np.concatenate([self.linear_solver.symmetric_start(self.hb, z0), [omega_s0]])
         u[index] = value
         row = np.zeros(self.n)
         row[index] = 1.0
         for _ in range(self.settings.newton_max_iter * 2):
             F, A = self.residual_and_jacobian(u[:-1], u[-1])
-            du = self.solve(self.linear_solver.bordered(A, row),
-                            -np.concatenate([F, [u[index] - value]]))
+            factors = self.linear_solver.factor(self.linear_solver.bordered(A, row))
+            du = None if factors is None else factors.solve_symmetric(
+                -np.concatenate([F, [u[index] - value]]))
             if du is None:
                 return u, False
             u = u + du
@@ -422,7 +441,7 @@ class PeriodicOrbitProblem:
         # det[A; r] is linear in r and proportional to r.t, so the sign with t_prev equals
         # the sign with the new t (oriented so that t_prev W^2 t > 0)
         factors = self.linear_solver.factor(B)
-        t = None if factors is None else factors.solve(rhs)
+        t = None if factors is None else factors.solve_symmetric(rhs)
         if t is None:
             raise np.linalg.LinAlgError("singular bordered Jacobian")
         return t / self.wnorm(t), factors.det_sign
@@ -442,7 +461,7 @@ class PeriodicOrbitProblem:
             return NewtonResult(u, False, it)
         rhs = np.zeros(self.n)
         rhs[-1] = 1.0
-        t_new = factors.solve(rhs)
+        t_new = factors.solve_symmetric(rhs)
         if t_new is not None and chord:
             t_new = self._refined_tangent(u, t_new, factors)
         if t_new is None:
@@ -458,11 +477,12 @@ class PeriodicOrbitProblem:
         h = 1e-20 / max(float(np.max(np.abs(t0))), 1e-300)
         v = u + 1j * h * t0
         At = np.imag(self.hb.residual(v[:-1], v[-1])) / h
-        dt = factors.solve(np.concatenate([At, [0.0]]))
+        dt = factors.solve_symmetric(np.concatenate([At, [0.0]]))
         return None if dt is None else t0 - dt
 
     def _arclength_newton(self, u_pred: np.ndarray, t: np.ndarray, chord: bool = True):
-        u = u_pred.copy()
+        u = np.concatenate([self.linear_solver.symmetric_start(self.hb, u_pred[:-1]),
+                            u_pred[-1:]])
         row = (self.weights**2 * t)[None, :]
         prev_norm = np.inf
         it = 0
@@ -471,7 +491,7 @@ class PeriodicOrbitProblem:
             F, A = self.residual_and_jacobian(u[:-1], u[-1])
             rhs = -np.concatenate([F, [float(row[0] @ (u - u_pred))]])
             factors = self.linear_solver.factor(self.linear_solver.bordered(A, row))
-            du = None if factors is None else factors.solve(rhs)
+            du = None if factors is None else factors.solve_symmetric(rhs)
             if du is None:
                 return u, False, it, None, False
             u = u + du
@@ -485,7 +505,8 @@ class PeriodicOrbitProblem:
                 # the last update by the factors at hand (_chord_ends); kept when it does not
                 # converge, and then not counted
                 F = self.hb.residual(u[:-1], u[-1])
-                du = factors.solve(-np.concatenate([F, [float(row[0] @ (u - u_pred))]]))
+                du = factors.solve_symmetric(
+                    -np.concatenate([F, [float(row[0] @ (u - u_pred))]]))
                 u = u + du
                 if self.converged(du, u):
                     return u, True, it + 1, factors, True
