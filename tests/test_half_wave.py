@@ -221,3 +221,81 @@ def test_symmetric_part_zeroes_the_even_coefficients_only():
     keep = np.setdiff1d(np.arange(z.size), even_pos)
     assert np.array_equal(s[keep], z[keep]) and s[-1] == z[-1]
     assert np.array_equal(z, np.arange(1.0, hb.n_unknowns + 1.0))  # (the input untouched)
+
+
+@pytest.fixture(scope="module")
+def structured_orbits():
+    """Lock-in orbits of an 8-mode model (the structured solver's size) and its problem."""
+    params = ModelParams().with_values(beam_modes=8)
+    settings = SolverSettings(linear_solver="structured")
+    fams = compute_families(Case(params, RANGE, settings=settings))
+    branch = next(b for b in fams if b.family == "lock-in")
+    problem = PeriodicOrbitProblem(ConductorModel(params), settings, omega_ref=356.0)
+    return problem, _points(branch, 4), fams, params
+
+
+@pytest.mark.xdist_group("test_half_wave")
+def test_structured_parity_blocks_are_the_dense_ones(structured_orbits):
+    """The structured solver's split (structured_half_wave_jacobian): each parity's structured
+    system is the dense parity block (1e-13 of it, through dense_matrix), the solves of the
+    fixed-omega_s and bordered systems equal the dense blocks' to 1e-12, with the same
+    determinant signs; a bordering row that breaks the symmetry gives the whole structured
+    system."""
+    from conductor_cli.engine.linear_solver import StructuredSchur, dense_matrix
+
+    problem, points, _, _ = structured_orbits
+    hb = problem.hb
+    assert isinstance(problem.linear_solver, StructuredSchur) and problem.linear_solver.half_wave
+    ss, dl = StructuredSchur(half_wave=True), DenseLU(half_wave=True)
+    rng = np.random.default_rng(5)
+    for p in points:
+        Fs, As = ss.jacobian(hb, p.z, p.omega_s)
+        Fd, Ad = dl.jacobian(hb, p.z, p.omega_s)
+        assert isinstance(As, HalfWaveJacobian) and np.array_equal(Fs, Fd)
+        for s_block, d_block in ((As.odd, Ad.odd), (As.even, Ad.even)):
+            D = dense_matrix(s_block)
+            assert D.shape == d_block.shape
+            assert np.max(np.abs(D - d_block)) <= 1e-13 * np.max(np.abs(d_block))
+        row = (problem.weights**2 * p.tangent)[None, :]
+        for Ms, Md in ((ss.without_parameter(As), dl.without_parameter(Ad)),
+                       (ss.bordered(As, row), dl.bordered(Ad, row))):
+            fs, fd = ss.factor(Ms), dl.factor(Md)
+            M = Md.toarray()
+            rhs = rng.standard_normal(M.shape[0])
+            symmetric = rhs.copy()
+            symmetric[dense_positions(hb)[1]] = 0.0
+            for x, b in ((fs.solve(rhs), rhs), (fs.solve_symmetric(symmetric), symmetric)):
+                scale = np.linalg.norm(M, 1) * np.linalg.norm(x, 1) + np.linalg.norm(b, 1)
+                assert np.linalg.norm(M @ x - b, 1) <= 1e-13 * scale  # backward stable
+            assert fs.det_sign == fd.det_sign
+        whole = ss.bordered(As, np.ones(As.shape[1])[None, :])
+        assert not isinstance(whole, HalfWaveJacobian)
+        assert whole.shape == (hb.n_unknowns + 1, hb.n_unknowns + 1)
+
+
+@pytest.mark.xdist_group("test_half_wave")
+def test_structured_branches_with_and_without_the_split_agree(structured_orbits):
+    """The 8-mode families by the structured solver, split and whole: the same points
+    (regular ones within 1e-9, located ones within their brackets), located events and
+    stability flags."""
+    _, _, split, params = structured_orbits
+    whole = compute_families(Case(params, RANGE, settings=SolverSettings(
+        linear_solver="structured", half_wave=False)))
+    a, b = {x.family: x for x in split}, {x.family: x for x in whole}
+    assert sorted(a) == sorted(b)
+    for family, s in a.items():
+        w = b[family]
+        assert s.status == w.status and len(s.points) == len(w.points)
+        for p, q in zip(s.points, w.points, strict=True):
+            assert p.bifurcation == q.bifurcation and p.special == q.special
+            amp = q.observables.amplitude
+            brackets = [b for b in (p.omega_s_bracket, q.omega_s_bracket) if b is not None]
+            if not brackets:
+                assert abs(p.omega_s - q.omega_s) <= 1e-9 * abs(q.omega_s)
+                assert abs(p.observables.amplitude - amp) <= 1e-9 * max(amp, 1e-12)
+            else:  # located: within the brackets of its location
+                width = max(abs(b[1] - b[0]) for b in brackets)
+                assert abs(p.omega_s - q.omega_s) <= max(width, 1e-9 * abs(q.omega_s))
+                assert abs(p.observables.amplitude - amp) <= 1e-6 * max(amp, 1e-12)
+            if p.floquet is not None and not p.bifurcation:
+                assert p.floquet.stable == q.floquet.stable

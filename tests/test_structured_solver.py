@@ -130,9 +130,18 @@ def test_linear_solver_setting():
 
 @pytest.mark.slow
 def test_branches_of_both_solvers_agree_at_8_modes():
+    """Dense and structured branches (both with the half-wave split) agree to 1e-9 at every
+    row, the located fold and torus points included. Those are located to
+    bifurcation_tol = 1e-8 here: a located point is one end of its final bracket, and with
+    the default 1e-6 the bracket of the wake family's torus point is 1.6e-9 of omega_s wide,
+    so which end is reported (the sign of the test function at a trial point within rounding
+    of the root) is not resolved at 1e-9 by either solver (measured: 1.6e-9 in omega_s and
+    1.1e-8 in amplitude apart at 1e-6, 8e-11 and 5.5e-10 at 1e-8). The stability flags agree
+    point by point; at those located points both say 'boundary'."""
     params = ModelParams(beam_modes=8)
     runs = {
-        name: compute_families(Case(params, (300.0, 450.0), SolverSettings(linear_solver=name)))
+        name: compute_families(Case(params, (300.0, 450.0), SolverSettings(
+            linear_solver=name, bifurcation_tol=1e-8)))
         for name in ("dense", "structured")
     }
     assert len(runs["dense"]) == len(runs["structured"]) == 2
@@ -141,7 +150,13 @@ def test_branches_of_both_solvers_agree_at_8_modes():
         assert a.family == b.family and a.status == b.status
         assert len(da) == len(db)
         assert list(da["bifurcation"]) == list(db["bifurcation"])
-        assert list(da["stable"]) == list(db["stable"])
+        # the stability flags point by point: 'stability' everywhere; where it is
+        # 'boundary' (a located fold or torus point, its multiplier on the unit circle to
+        # the location's accuracy) the boolean 'stable' is that undecided side
+        assert list(da["stability"]) == list(db["stability"])
+        decided = (da["stability"] != "boundary").to_numpy()
+        assert list(da["stable"][decided]) == list(db["stable"][decided])
+        assert decided.sum() >= len(da) - 3
         for col in ("amplitude", "period", "omega_s", "displacement_max"):
             x, y = da[col].to_numpy(), db[col].to_numpy()
             assert np.max(np.abs(x - y) / np.maximum(np.abs(x), 1e-12)) < 1e-9, col

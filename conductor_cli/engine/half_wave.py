@@ -53,7 +53,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from conductor_cli.engine.harmonic_balance import HarmonicBalance
-from conductor_cli.engine.linear_solver import lu_with_sign, solve_lu
+from conductor_cli.engine.linear_solver import factor_structured, lu_with_sign, solve_lu
+from conductor_cli.engine.structured_jacobian import (
+    StructuredJacobian,
+    bordered as structured_bordered,
+    structured_from_samples,
+    structured_jacobian,
+    without_frequency,
+    without_parameter as structured_without_parameter,
+)
 
 #: largest even-harmonic part of a half-wave symmetric orbit, relative to the orbit (the
 #: coefficients' Frobenius norm with velocity rows divided by omega)
@@ -158,23 +166,50 @@ def dense_positions(hb: HarmonicBalance) -> tuple[np.ndarray, np.ndarray]:
 
 
 class _EvenBlock:
-    """The even block of one Jacobian, formed from the Jacobian at the first half of the
-    samples and factored on first use only (:class:`HalfWaveJacobian`): a Newton iteration
-    in the symmetric subspace never needs it, a step's determinant sign once."""
+    """The even block of one Jacobian (dense, or structured), formed by ``build()`` and
+    factored on first use only (:class:`HalfWaveJacobian`): a Newton iteration in the
+    symmetric subspace never needs it, a continuation step's determinant sign once."""
 
-    def __init__(self, hb: HarmonicBalance, sample_jacobian: np.ndarray, omega: float):
-        self.hb, self.sample_jacobian, self.omega = hb, sample_jacobian, omega
+    def __init__(self, build):
+        self._build = build
 
     @functools.cached_property
-    def matrix(self) -> np.ndarray:
-        """M_even: -sum over the half period of the same-parity products, + omega D."""
-        return _parity_block(self.hb, self.sample_jacobian, self.omega, _layout_of(self.hb)
-                             .blocks[1])
+    def matrix(self) -> np.ndarray | StructuredJacobian:
+        """M_even."""
+        return self._build()
 
     @functools.cached_property
     def factors(self):
-        """lu_with_sign(M_even), None when it is numerically singular."""
-        return lu_with_sign(self.matrix)
+        """(factors with ``solve``, sign(det M_even)), None when it is numerically singular."""
+        return _factor_block(self.matrix)
+
+
+@dataclass(frozen=True)
+class _DenseBlockFactors:
+    lu: np.ndarray
+    piv: np.ndarray
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        return solve_lu(self.lu, self.piv, rhs)
+
+
+def _factor_block(M):
+    """(factors with ``solve(rhs)``, sign(det M)) of a dense block (LAPACK LU) or a
+    structured one (the Schur complement of linear_solver.py); None when singular."""
+    if isinstance(M, np.ndarray):
+        f = lu_with_sign(M)
+        return None if f is None else (_DenseBlockFactors(f[0], f[1]), f[2])
+    f = factor_structured(M)
+    return None if f is None else (f, f.det_sign)
+
+
+def _block_without_parameter(M):
+    return M[:, :-1] if isinstance(M, np.ndarray) else structured_without_parameter(M)
+
+
+def _block_bordered(M, row: np.ndarray):
+    return (np.vstack([M, row]) if isinstance(M, np.ndarray)
+            else structured_bordered(M, row))
 
 
 def _parity_block(hb: HarmonicBalance, J: np.ndarray, omega: float, block,
@@ -201,9 +236,11 @@ class HalfWaveJacobian:
     row (and the border) by the odd coefficients' columns, omega (and omega_s); the even
     coefficients' block (:attr:`even`) is formed when first needed, from the Jacobian at
     the samples kept in ``even_block`` (shared by the systems made of this one). ``hb``,
-    ``z`` and ``omega_s`` give :meth:`toarray`."""
+    ``z`` and ``omega_s`` give :meth:`toarray`. The blocks are dense arrays
+    (:func:`half_wave_jacobian`) or structured systems (:func:`structured_half_wave_jacobian`,
+    the structured solver's)."""
 
-    odd: np.ndarray
+    odd: np.ndarray | StructuredJacobian
     even_block: _EvenBlock
     hb: HarmonicBalance
     z: np.ndarray
@@ -230,37 +267,42 @@ class HalfWaveJacobian:
 
     def without_parameter(self) -> HalfWaveJacobian:
         """dF/dz: the odd block without its omega_s column."""
-        return HalfWaveJacobian(self.odd[:, :-1], self.even_block, self.hb, self.z,
-                                self.omega_s, parameter=False)
+        return HalfWaveJacobian(_block_without_parameter(self.odd), self.even_block, self.hb,
+                                self.z, self.omega_s, parameter=False)
 
-    def bordered(self, row: np.ndarray) -> HalfWaveJacobian | np.ndarray:
-        """[A; row]: the row's odd part bordering the odd block, or the dense bordered matrix
-        when its even part is above SYMMETRY_TOL of it (a direction that breaks the
-        symmetry)."""
+    def bordered(self, row: np.ndarray):
+        """[A; row]: the row's odd part bordering the odd block, or the whole bordered system
+        (dense, or structured for structured blocks) when its even part is above
+        SYMMETRY_TOL of it (a direction that breaks the symmetry)."""
         r = np.asarray(row, dtype=float).reshape(-1)
         odd_pos, even_pos = dense_positions(self.hb)
         if float(np.linalg.norm(r[even_pos])) > SYMMETRY_TOL * float(np.linalg.norm(r)):
-            return np.vstack([self.toarray(), r])
-        return HalfWaveJacobian(np.vstack([self.odd, r[odd_pos]]), self.even_block, self.hb,
-                                self.z, self.omega_s, border=r[None, :].copy())
+            if isinstance(self.odd, np.ndarray):
+                return np.vstack([self.toarray(), r])
+            whole = structured_jacobian(self.hb, self.z, self.omega_s)
+            return structured_bordered(whole if self.parameter
+                                       else structured_without_parameter(whole), r)
+        return HalfWaveJacobian(_block_bordered(self.odd, r[odd_pos]), self.even_block,
+                                self.hb, self.z, self.omega_s, border=r[None, :].copy())
 
     def factor(self) -> HalfWaveFactors | None:
-        """LU factors of a square system (None when the odd block is numerically singular;
-        the even block is factored when a solve or the determinant's sign first needs it)."""
-        lo = lu_with_sign(self.odd)
+        """Factors of a square system (None when the odd block is numerically singular; the
+        even block is factored when a solve or the determinant's sign first needs it)."""
+        lo = _factor_block(self.odd)
         if lo is None:
             return None
         odd_pos, even_pos = dense_positions(self.hb)
         size = self.odd.shape[0] + even_pos.size
-        return HalfWaveFactors(lo[:2], float(lo[2]), self.even_block,
+        return HalfWaveFactors(lo[0], complex(lo[1]) if np.iscomplexobj(lo[1])
+                               else float(lo[1]), self.even_block,
                                odd_pos[:self.odd.shape[0]], even_pos, size)
 
 
 @dataclass(frozen=True)
 class HalfWaveFactors:
-    """The odd block's LU factors and the even block (factored on first use)."""
+    """The odd block's factors and the even block (factored on first use)."""
 
-    odd_lu: tuple
+    odd: object  # factors with solve(rhs): a dense LU or structured factors
     odd_sign: float
     even_block: _EvenBlock
     odd_positions: np.ndarray
@@ -272,7 +314,10 @@ class HalfWaveFactors:
         """sign(det M_odd det M_even) = sign(det M); 0.0 when M_even is numerically
         singular (det M = 0 to the LU's precision)."""
         even = self.even_block.factors
-        return 0.0 if even is None else float(self.odd_sign * even[2])
+        if even is None:
+            return 0.0
+        sign = self.odd_sign * even[1]
+        return float(np.real(sign)) if abs(np.imag(sign)) < 1e-12 else sign
 
     def solve(self, rhs: np.ndarray) -> np.ndarray | None:
         """x with M x = rhs (dense ordering); None when the result is not finite or M_even
@@ -280,9 +325,12 @@ class HalfWaveFactors:
         even = self.even_block.factors
         if even is None:
             return None
-        x = np.empty(self.size, dtype=np.result_type(rhs, float))
-        x[self.odd_positions] = solve_lu(*self.odd_lu, rhs[self.odd_positions])
-        x[self.even_positions] = solve_lu(even[0], even[1], rhs[self.even_positions])
+        xo = self.odd.solve(rhs[self.odd_positions])
+        xe = even[0].solve(rhs[self.even_positions])
+        if xo is None or xe is None:
+            return None
+        x = np.empty(self.size, dtype=np.result_type(rhs, xo, xe))
+        x[self.odd_positions], x[self.even_positions] = xo, xe
         return x if np.all(np.isfinite(x)) else None
 
     def solve_symmetric(self, rhs: np.ndarray) -> np.ndarray | None:
@@ -290,8 +338,11 @@ class HalfWaveFactors:
         (module docs: a Newton update, tangent or chord step of a symmetric orbit, whose
         right-hand side's even part is rounding; the even block is not formed). None when
         the result is not finite."""
-        x = np.zeros(self.size, dtype=np.result_type(rhs, float))
-        x[self.odd_positions] = solve_lu(*self.odd_lu, rhs[self.odd_positions])
+        xo = self.odd.solve(rhs[self.odd_positions])
+        if xo is None:
+            return None
+        x = np.zeros(self.size, dtype=np.result_type(rhs, xo))
+        x[self.odd_positions] = xo
         return x if np.all(np.isfinite(x)) else None
 
 
@@ -323,7 +374,75 @@ def half_wave_jacobian(hb: HarmonicBalance, z: np.ndarray, omega_s: float
     A[:m, m] = dCdtheta[:, cols].ravel()
     A[:m, m + 1] = -(hb.model.rhs_omega_s_derivative(X, omega_s) @ hb.P[cols].T).ravel()
     A.reshape(-1)[layout.phase] = 1.0
-    return F, HalfWaveJacobian(A, _EvenBlock(hb, J, float(omega)), hb, z, float(omega_s))
+    even = functools.partial(_parity_block, hb, J, float(omega), layout.blocks[1])
+    return F, HalfWaveJacobian(A, _EvenBlock(even), hb, z, float(omega_s))
+
+
+@dataclass(frozen=True, eq=False)
+class ParityBalance:
+    """The harmonic-balance operators of one parity at a half-wave symmetric orbit, for the
+    structured Jacobian (structured_jacobian.structured_from_samples): the parity's
+    coefficients (``columns`` of the layout [a_0, a_1, b_1, ...]), the first half of the
+    samples with the projection doubled (P_b = 2 P[columns, :Ns/2], E_b = E[:Ns/2, columns]:
+    the same-parity sums of the module docs), D restricted to the parity, the phase row on
+    b_1 (its position among the odd columns; the even system drops it)."""
+
+    hb: HarmonicBalance
+    odd: bool
+
+    def __post_init__(self):
+        hb = self.hb
+        half = hb.n_samples // 2
+        cols = parity_columns(hb.harmonics)[0 if self.odd else 1]
+        object.__setattr__(self, "columns", cols)
+        object.__setattr__(self, "P", 2.0 * hb.P[cols, :half])
+        object.__setattr__(self, "E", hb.E[:half][:, cols])
+        object.__setattr__(self, "D", hb.D[np.ix_(cols, cols)])
+        phase = int(np.flatnonzero(cols == hb.phase_index % hb.K)[0]) if self.odd else 0
+        object.__setattr__(self, "phase_index", hb.model.lock_in_index * cols.size + phase)
+
+    @property
+    def model(self):
+        return self.hb.model
+
+    @property
+    def K(self) -> int:
+        return int(self.columns.size)
+
+    @property
+    def n_samples(self) -> int:
+        return self.hb.n_samples // 2
+
+    @property
+    def n_states(self) -> int:
+        return self.hb.n_states
+
+
+@functools.lru_cache(maxsize=16)
+def parity_balance(hb: HarmonicBalance, odd: bool) -> ParityBalance:
+    """The :class:`ParityBalance` of ``hb`` (one per balance and parity)."""
+    return ParityBalance(hb, odd)
+
+
+def structured_half_wave_jacobian(hb: HarmonicBalance, z: np.ndarray, omega_s: float
+                                  ) -> tuple[np.ndarray, HalfWaveJacobian]:
+    """(F, dF/d[z, omega_s] as parity blocks in structured form) at a half-wave symmetric z:
+    the structured solver's systems split as :func:`half_wave_jacobian` splits the dense
+    ones. Each block is the structured Jacobian of its parity's operators
+    (:class:`ParityBalance`) at the first half of the orbit's samples; the even one without
+    the omega and omega_s columns and the phase row, formed when first needed."""
+    C, omega = hb.split(z)
+    F = hb.residual(z, omega_s)
+    X = hb.samples(C)[:, :hb.n_samples // 2]
+    view = parity_balance(hb, True)
+    odd = structured_from_samples(view, C[:, view.columns], omega, X, omega_s)
+
+    def even():
+        ev = parity_balance(hb, False)
+        return without_frequency(structured_from_samples(ev, C[:, ev.columns], omega, X,
+                                                         omega_s))
+
+    return F, HalfWaveJacobian(odd, _EvenBlock(even), hb, z, float(omega_s))
 
 
 def half_period_monodromy(monodromy, period: float, steps: int) -> np.ndarray:
@@ -334,6 +453,8 @@ def half_period_monodromy(monodromy, period: float, steps: int) -> np.ndarray:
     return phi @ phi
 
 
-__all__ = ["SYMMETRY_TOL", "HalfWaveFactors", "HalfWaveJacobian", "dense_positions",
+__all__ = ["SYMMETRY_TOL", "HalfWaveFactors", "HalfWaveJacobian", "ParityBalance",
+           "dense_positions",
            "half_period_monodromy", "half_wave_jacobian", "is_half_wave_symmetric",
-           "parity_columns", "splits", "symmetric_part"]
+           "parity_balance", "parity_columns", "splits", "structured_half_wave_jacobian",
+           "symmetric_part"]

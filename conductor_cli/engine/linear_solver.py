@@ -210,26 +210,45 @@ class StructuredSchur:
     """The structured linear solver of :class:`conductor_cli.engine.problem.PeriodicOrbitProblem`
     (its ``linear_solver`` hook, same interface as ``DenseLU``): the harmonic-balance Jacobian
     as a :class:`StructuredJacobian`, bordered by dense rows, factored by the Schur
-    complement above (cost linear in the number of beam modes)."""
+    complement above (cost linear in the number of beam modes). With ``half_wave``, at a
+    half-wave symmetric orbit the systems are split by harmonic parity into two structured
+    systems (engine/half_wave.py, ``structured_half_wave_jacobian``), as ``DenseLU`` splits
+    the dense ones."""
 
     name: str = "structured"
+    half_wave: bool = False
 
     def jacobian(self, hb: HarmonicBalance, z: np.ndarray, omega_s: float):
-        """F(z; omega_s) and dF/d[z, omega_s] (structured)."""
+        """F(z; omega_s) and dF/d[z, omega_s] (structured; as its parity blocks with
+        ``half_wave`` at a symmetric orbit)."""
+        if self.half_wave:
+            from conductor_cli.engine.half_wave import (
+                is_half_wave_symmetric,
+                structured_half_wave_jacobian,
+            )
+            if is_half_wave_symmetric(hb, z):
+                return structured_half_wave_jacobian(hb, z, omega_s)
         return hb.residual(z, omega_s), structured_jacobian(hb, z, omega_s)
 
-    def without_parameter(self, A: StructuredJacobian) -> StructuredJacobian:
+    def without_parameter(self, A):
         """dF/dz from dF/d[z, omega_s] (the omega_s column dropped)."""
-        return without_parameter(A)
+        return without_parameter(A) if isinstance(A, StructuredJacobian) else (
+            A.without_parameter())
 
-    def bordered(self, A: StructuredJacobian, row: np.ndarray) -> StructuredJacobian:
+    def bordered(self, A, row: np.ndarray):
         """[A; row] for one dense row (length of A's columns)."""
-        return bordered(A, np.ravel(row))
+        return bordered(A, np.ravel(row)) if isinstance(A, StructuredJacobian) else (
+            A.bordered(row))
 
-    def factor(self, M: StructuredJacobian) -> StructuredFactors | None:
+    def factor(self, M):
         """Factors of M; None when M is numerically singular."""
-        return factor_structured(M)
+        return factor_structured(M) if isinstance(M, StructuredJacobian) else M.factor()
 
     def symmetric_start(self, hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
-        """z (no symmetric subspace: the interface of ``DenseLU``)."""
+        """The start of a Newton iteration: with ``half_wave`` a half-wave symmetric z with
+        its even coefficients set to zero (as ``DenseLU.symmetric_start``), else z."""
+        if self.half_wave:
+            from conductor_cli.engine.half_wave import is_half_wave_symmetric, symmetric_part
+            if is_half_wave_symmetric(hb, z):
+                return symmetric_part(hb, z)
         return z

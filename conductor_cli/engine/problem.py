@@ -210,11 +210,11 @@ def linear_solver_for(setting: str, hb: HarmonicBalance,
     """The solver of ``settings.linear_solver`` for the harmonic balance ``hb`` ('auto':
     dense below linear_solver.STRUCTURED_MIN_MODES beam modes, so small models are solved as
     before, and wherever the dense LU takes fewer flops: :func:`resolve_linear_solver`).
-    Both contain the self-damping term (model/self_damping_term.py). ``half_wave``: the
-    dense solver splits the systems of half-wave symmetric orbits (engine/half_wave.py)."""
+    Both contain the self-damping term (model/self_damping_term.py). ``half_wave``: either
+    solver splits the systems of half-wave symmetric orbits (engine/half_wave.py)."""
     m = hb.model
     if resolve_linear_solver(setting, m.N, m.n, hb.K, hb.n_samples) == "structured":
-        return StructuredSchur()
+        return StructuredSchur(half_wave=half_wave and splits(hb))
     return DenseLU(half_wave=half_wave and splits(hb))
 
 

@@ -95,22 +95,20 @@ def _sample_operator(hb: HarmonicBalance, g: np.ndarray) -> np.ndarray:
     return (hb.P * g[..., None, :]) @ hb.E
 
 
-def _samples(hb: HarmonicBalance, C: np.ndarray):
+def _samples(hb: HarmonicBalance, X: np.ndarray):
     m = hb.model
-    X = hb.samples(C)
     w, v, q = X[m.iw], X[m.iv], X[m.iq]
     wd, qd = X[m.iwd], X[m.iqd]
     r = m.S @ w - v
     return w, wd, q, qd, m.k[:, None] + 3.0 * m.gamma[:, None] * r**2
 
 
-def _self_damping_blocks(hb, C):
+def _self_damping_blocks(hb, X):
     """(T[d(b w')/dw], T[d(b w')/dw']) per beam mode (N, K, K) each, or None without the
-    self-damping term: the derivatives of model/self_damping_term.py at the AFT samples."""
+    self-damping term: the derivatives of model/self_damping_term.py at the AFT samples X."""
     m = hb.model
     if m.self_damping is None:
         return None
-    X = hb.samples(C)
     d_w, d_wd = m.self_damping.force_derivatives(X[m.iw], X[m.iwd], m.modal_omega)
     return _sample_operator(hb, d_w), _sample_operator(hb, d_wd)
 
@@ -206,11 +204,11 @@ def _rest_modal(hb, T_kr, omega_s):
         out[rows, :, :K] = -S_q * T_kr[q][:, None, :]
         out[rows, :, K:] = -S_q * m.c_d[q] * eye[:, None, :]
     out[o["qd"]: o["qd"] + K, m.j, K:] = -omega_s * p.F * eye
-    out[o["omega"], m.j, 2] = 1.0  # phase condition b_1(w_j) = 0
+    out[o["omega"], m.j, hb.phase_index % K] = 1.0  # phase condition b_1(w_j) = 0
     return out
 
 
-def _rest_rest(hb, C, q, qd, T_kr, omega, omega_s, shift):
+def _rest_rest(hb, C, X, q, qd, T_kr, omega, omega_s, shift):
     """Rest rows (no bordering row), rest columns (mr, mc)."""
     m, p = hb.model, hb.model.params
     n, K = m.n, hb.K
@@ -236,7 +234,7 @@ def _rest_rest(hb, C, q, qd, T_kr, omega, omega_s, shift):
     out[cqd, cq] = -_sample_operator(hb, omega_s * p.G * (-6.0 * q * qd) - omega_s**2)
     out[cqd, cqd] = omega * hb.D + shift * eye - _sample_operator(hb, omega_s * damping)
     out[cqd, o["omega"]] = hb.D @ C[m.iqd]
-    wd_j = hb.samples(C[[m.iwd.start + m.j]])[0]
+    wd_j = X[m.iwd.start + m.j]
     out[cqd, o["omega_s"]] = -hb.P @ (damping * qd - 2.0 * omega_s * q + p.F * wd_j)
     return out
 
@@ -260,18 +258,27 @@ def structured_jacobian(
     docstring); with ``shift`` sigma, of F + sigma [vec C; 0] (sigma on the coefficient
     unknowns only), the shifted Hill matrix of a Floquet eigenproblem."""
     C, omega = hb.split(z)
+    return structured_from_samples(hb, C, omega, hb.samples(C), omega_s, shift)
+
+
+def structured_from_samples(hb, C: np.ndarray, omega, X: np.ndarray, omega_s: float,
+                            shift: complex = 0.0) -> StructuredJacobian:
+    """:func:`structured_jacobian` from the coefficients C (n_states, hb.K), omega and the
+    orbit's samples X at hb's sample phases (n_states, hb.n_samples): ``hb`` may be a
+    parity's operators (engine/half_wave.py, ``ParityBalance``), whose samples are the first
+    half of the orbit's and whose C holds that parity's coefficients."""
     m = hb.model
-    w, _, q, qd, kr = _samples(hb, C)
+    w, _, q, qd, kr = _samples(hb, X)
     T_kr = _sample_operator(hb, kr)  # (n, K, K): the dampers' spring stiffness operators
     U, W = _low_rank(hb, w, T_kr, omega, shift)
     modal, rest = _index_maps(hb)
     return StructuredJacobian(
-        blocks=_modal_blocks(hb, w, omega, omega_s, shift, _self_damping_blocks(hb, C)),
+        blocks=_modal_blocks(hb, w, omega, omega_s, shift, _self_damping_blocks(hb, X)),
         low_left=U,
         low_right=W,
         modal_rest=_modal_rest(hb, C, T_kr, omega_s),
         rest_modal=_rest_modal(hb, T_kr, omega_s),
-        rest_rest=_rest_rest(hb, C, q, qd, T_kr, omega, omega_s, shift),
+        rest_rest=_rest_rest(hb, C, X, q, qd, T_kr, omega, omega_s, shift),
         modal_index=modal,
         rest_index=rest,
         mass_left=m.S,
