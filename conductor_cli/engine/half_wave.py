@@ -56,10 +56,12 @@ from conductor_cli.engine.harmonic_balance import HarmonicBalance
 from conductor_cli.engine.linear_solver import factor_structured, lu_with_sign, solve_lu
 from conductor_cli.engine.structured_jacobian import (
     StructuredJacobian,
-    bordered as structured_bordered,
     structured_from_samples,
     structured_jacobian,
     without_frequency,
+)
+from conductor_cli.engine.structured_jacobian import bordered as structured_bordered
+from conductor_cli.engine.structured_jacobian import (
     without_parameter as structured_without_parameter,
 )
 
