@@ -158,13 +158,13 @@ def test_asymmetric_orbits_take_the_dense_systems(both_ways):
 
 
 @pytest.mark.xdist_group("test_half_wave")
-def test_newton_stays_in_the_symmetric_subspace(both_ways):
-    """From a perturbed orbit with even coefficients of 1e-13 of it (below SYMMETRY_TOL): the
+def test_newton_stays_in_the_symmetric_subspace(both_ways, monkeypatch):
+    """From a perturbed orbit with even coefficients of 0.1 SYMMETRY_TOL of it: the
     fixed-omega_s Newton with the split starts from its symmetric part and ends exactly
     symmetric (every even coefficient 0.0), never forming the even block, at the orbit the
     unsplit Newton reaches (1e-12 of the orbit); the solve in the subspace is the whole
-    solve where the right-hand side's even part is zero, and the even block formed for the
-    determinant's sign gives the dense determinant's sign."""
+    solve where the right-hand side's even part is zero, and the determinant's sign forms
+    the even block once (the positive control of the count) and is the dense one's."""
     params, split, _ = both_ways
     model = ConductorModel(params)
     halves = PeriodicOrbitProblem(model, omega_ref=356.0)
@@ -181,6 +181,7 @@ def test_newton_stays_in_the_symmetric_subspace(both_ways):
             formed.append(1)
             return real_block.matrix.__get__(self)
 
+    monkeypatch.setattr(half_wave, "_EvenBlock", Counting)
     for p in _points(split["lock-in"], 6)[1:4]:  # (the first: a Hopf point's tiny orbit)
         z0 = p.z * (1.0 + 1e-4 * rng.standard_normal(p.z.size))
         S = p.z[:-1].reshape(hb.n_states, hb.K).copy()
@@ -189,11 +190,7 @@ def test_newton_stays_in_the_symmetric_subspace(both_ways):
         z0[positions] = 0.1 * SYMMETRY_TOL * np.linalg.norm(S) / np.sqrt(positions.size)
         assert is_half_wave_symmetric(hb, z0) and np.any(z0[even_pos] != 0.0)
         formed.clear()
-        half_wave._EvenBlock = Counting
-        try:
-            z, ok, _ = halves.correct_fixed(z0, p.omega_s)
-        finally:
-            half_wave._EvenBlock = real_block
+        z, ok, _ = halves.correct_fixed(z0, p.omega_s)
         assert ok and not formed
         assert np.all(z[even_pos] == 0.0)
         zw, okw, _ = whole.correct_fixed(z0, p.omega_s)
@@ -203,10 +200,32 @@ def test_newton_stays_in_the_symmetric_subspace(both_ways):
         fh = DenseLU(half_wave=True).factor(Ah.without_parameter())
         rhs = rng.standard_normal(hb.n_unknowns)
         rhs[even_pos] = 0.0
-        x_sym, x_all = fh.solve_symmetric(rhs), fh.solve(rhs)
-        assert np.all(x_sym[even_pos] == 0.0) and np.allclose(x_sym, x_all, rtol=0, atol=0)
+        x_sym = fh.solve_symmetric(rhs)
+        assert not formed
+        x_all = fh.solve(rhs)
+        assert formed == [1]
+        assert np.all(x_sym[even_pos] == 0.0) and np.array_equal(x_sym, x_all)
         dense = DenseLU().factor(hb.residual_and_jacobian(z, p.omega_s)[1][:, :-1])
-        assert fh.det_sign == dense.det_sign
+        assert fh.det_sign == dense.det_sign and formed == [1]
+
+
+def test_a_singular_even_block_fails_the_step(both_ways, monkeypatch):
+    """Where the even block is numerically singular (its factors None), the determinant's
+    sign is 0 and an arclength step or a tangent that needs it fails (as a singular
+    factorisation did before the split), while a fixed-omega_s Newton, which never forms
+    it, converges."""
+    params, split, _ = both_ways
+    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
+    p = _points(split["lock-in"], 6)[2]
+    monkeypatch.setattr(half_wave._EvenBlock, "factors", property(lambda self: None))
+    _, A = problem.residual_and_jacobian(p.z, p.omega_s)
+    f = problem.linear_solver.factor(problem.linear_solver.without_parameter(A))
+    assert f.det_sign == 0.0 and f.solve(np.ones(problem.hb.n_unknowns)) is None
+    assert problem.correct_fixed(p.z, p.omega_s)[1]
+    res = problem.correct_arclength(p.u, p.tangent)
+    assert not res.converged
+    with pytest.raises(np.linalg.LinAlgError):
+        problem.tangent(p.u, p.tangent)
 
 
 def test_symmetric_part_zeroes_the_even_coefficients_only():
@@ -296,6 +315,73 @@ def test_structured_branches_with_and_without_the_split_agree(structured_orbits)
             else:  # located: within the brackets of its location
                 width = max(abs(b[1] - b[0]) for b in brackets)
                 assert abs(p.omega_s - q.omega_s) <= max(width, 1e-9 * abs(q.omega_s))
-                assert abs(p.observables.amplitude - amp) <= 1e-6 * max(amp, 1e-12)
+                # (measured: 1.1e-8 at the wake family's torus point, the two ends of its
+                # bracket, 1.6e-9 of omega_s apart)
+                assert abs(p.observables.amplitude - amp) <= 5e-8 * max(amp, 1e-12)
             if p.floquet is not None and not p.bifurcation:
                 assert p.floquet.stable == q.floquet.stable
+
+
+def _split_models():
+    """Models whose rows the split must place: the lock-in mode not the first, two dampers
+    (one with an in-span mass and a cubic spring), self-damping, a window basis."""
+    from conductor_cli.model.params import Damper
+
+    sd = {"coefficient": 0.02, "exponent_y": 2.4, "exponent_f": 4.0}
+    yield ModelParams().with_values(beam_modes=7)
+    yield ModelParams(dampers=(Damper(), Damper(xi_s=0.9, alpha_1=0.01, gamma=2.0))
+                      ).with_values(beam_modes=6, lock_in_mode=3, self_damping=sd)
+    yield ModelParams().with_values(beam_modes=(1, 3, 4, 6, 7, 9), lock_in_mode=4,
+                                    self_damping=sd)
+
+
+@pytest.mark.parametrize("harmonics, samples", [(5, 24), (4, 20), (6, 28)])
+def test_parity_blocks_of_both_solvers_are_the_whole_jacobians(harmonics, samples):
+    """At random symmetric orbits of three models: the whole dense Jacobian has no
+    off-parity entries (1e-14 of it), and the dense and the structured parity blocks are its
+    parity rows and columns (1e-14); each solver's bordered system (a symmetric row) solves
+    backward stably on [A; row] with sign(det [A; row]), in the subspace too; a bordering row
+    that breaks the symmetry gives the whole bordered system (structured: the same matrix);
+    a fixed-omega_s system bordered keeps its columns."""
+    from conductor_cli.engine.harmonic_balance import HarmonicBalance
+    from conductor_cli.engine.linear_solver import StructuredSchur, dense_matrix
+
+    rng = np.random.default_rng(harmonics)
+    for params in _split_models():
+        hb = HarmonicBalance(ConductorModel(params), harmonics, samples)
+        odd_pos, even_pos = dense_positions(hb)
+        z = np.zeros(hb.n_unknowns)
+        z[odd_pos[:-2]] = 0.05 * rng.standard_normal(odd_pos.size - 2)
+        z[-1] = 2.3
+        assert is_half_wave_symmetric(hb, z)
+        _, A = hb.residual_and_jacobian(z, 390.0)
+        scale = np.max(np.abs(A))
+        rows = odd_pos[:-1]  # (the coefficients' equations and the phase row)
+        assert np.max(np.abs(A[np.ix_(rows, even_pos)])) <= 1e-14 * scale
+        assert np.max(np.abs(A[np.ix_(even_pos, odd_pos)])) <= 1e-14 * scale
+        row = np.zeros(A.shape[1])
+        row[odd_pos] = rng.standard_normal(odd_pos.size)
+        whole = np.vstack([A, row])
+        for solver in (DenseLU(half_wave=True), StructuredSchur(half_wave=True)):
+            _, J = solver.jacobian(hb, z, 390.0)
+            blocks = [J.odd, J.even]
+            if isinstance(solver, StructuredSchur):
+                blocks = [dense_matrix(b) for b in blocks]
+            assert np.max(np.abs(blocks[0] - A[np.ix_(rows, odd_pos)])) <= 1e-14 * scale
+            assert np.max(np.abs(blocks[1] - A[np.ix_(even_pos, even_pos)])) <= 1e-14 * scale
+            f = solver.factor(solver.bordered(J, row[None, :]))
+            rhs = rng.standard_normal(whole.shape[0])
+            symmetric = rhs.copy()
+            symmetric[even_pos] = 0.0
+            for x, b in ((f.solve(rhs), rhs), (f.solve_symmetric(symmetric), symmetric)):
+                bound = np.linalg.norm(whole, 1) * np.linalg.norm(x, 1) + np.linalg.norm(b, 1)
+                assert np.linalg.norm(whole @ x - b, 1) <= 1e-14 * bound
+            assert f.det_sign == np.linalg.slogdet(whole)[0]
+            breaking = row + 0.3 * np.isin(np.arange(row.size), even_pos)
+            B = solver.bordered(J, breaking[None, :])
+            assert not isinstance(B, HalfWaveJacobian)
+            dense_B = B if isinstance(B, np.ndarray) else dense_matrix(B)
+            assert np.max(np.abs(dense_B - np.vstack([A, breaking]))) <= 1e-14 * scale
+            fixed = J.without_parameter().bordered(row[:-1])
+            assert fixed.shape == (hb.n_unknowns + 1, hb.n_unknowns)
+            assert np.array_equal(fixed.toarray(), np.vstack([A[:, :-1], row[:-1]]))

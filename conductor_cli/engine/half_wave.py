@@ -284,8 +284,10 @@ class HalfWaveJacobian:
             whole = structured_jacobian(self.hb, self.z, self.omega_s)
             return structured_bordered(whole if self.parameter
                                        else structured_without_parameter(whole), r)
-        return HalfWaveJacobian(_block_bordered(self.odd, r[odd_pos]), self.even_block,
-                                self.hb, self.z, self.omega_s, border=r[None, :].copy())
+        columns = odd_pos[:self.odd.shape[1]]  # (omega_s's only with the parameter column)
+        return HalfWaveJacobian(_block_bordered(self.odd, r[columns]), self.even_block,
+                                self.hb, self.z, self.omega_s, self.parameter,
+                                border=r[None, :].copy())
 
     def factor(self) -> HalfWaveFactors | None:
         """Factors of a square system (None when the odd block is numerically singular; the
@@ -337,9 +339,12 @@ class HalfWaveFactors:
 
     def solve_symmetric(self, rhs: np.ndarray) -> np.ndarray | None:
         """The solution in the symmetric subspace: the odd block's solve, the even part zero
-        (module docs: a Newton update, tangent or chord step of a symmetric orbit, whose
-        right-hand side's even part is rounding; the even block is not formed). None when
-        the result is not finite."""
+        (module docs). Only for right-hand sides of that subspace, whose even part is zero or
+        rounding: a Newton update, chord step or tangent of a symmetric orbit (the callers
+        in engine/problem.py); the even part is dropped unexamined (near convergence it is
+        not small relative to the odd part, only to the terms of the residual), so any other
+        right-hand side takes :meth:`solve`. The even block is not formed. None when the
+        result is not finite."""
         xo = self.odd.solve(rhs[self.odd_positions])
         if xo is None:
             return None

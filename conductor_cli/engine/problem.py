@@ -442,7 +442,7 @@ class PeriodicOrbitProblem:
         # the sign with the new t (oriented so that t_prev W^2 t > 0)
         factors = self.linear_solver.factor(B)
         t = None if factors is None else factors.solve_symmetric(rhs)
-        if t is None:
+        if t is None or factors.det_sign == 0:  # (0: a split system's even block singular)
             raise np.linalg.LinAlgError("singular bordered Jacobian")
         return t / self.wnorm(t), factors.det_sign
 
@@ -464,9 +464,10 @@ class PeriodicOrbitProblem:
         t_new = factors.solve_symmetric(rhs)
         if t_new is not None and chord:
             t_new = self._refined_tangent(u, t_new, factors)
-        if t_new is None:
+        sign = factors.det_sign  # (0: a split system's even block is singular: a failure,
+        if t_new is None or sign == 0:  # as a singular factorisation was before the split)
             return NewtonResult(u, False, it)
-        return NewtonResult(u, True, it, t_new / self.wnorm(t_new), factors.det_sign)
+        return NewtonResult(u, True, it, t_new / self.wnorm(t_new), sign)
 
     def _refined_tangent(self, u: np.ndarray, t0: np.ndarray, factors) -> np.ndarray | None:
         """The tangent at u from t0, the solution of [A(u'); r] t0 = e_n with the factors of
