@@ -385,3 +385,39 @@ def test_parity_blocks_of_both_solvers_are_the_whole_jacobians(harmonics, sample
             fixed = J.without_parameter().bordered(row[:-1])
             assert fixed.shape == (hb.n_unknowns + 1, hb.n_unknowns)
             assert np.array_equal(fixed.toarray(), np.vstack([A[:, :-1], row[:-1]]))
+
+
+@pytest.mark.xdist_group("test_half_wave")
+def test_reduced_method_keeps_the_even_harmonics_only(both_ways):
+    """At symmetric orbits the Jacobian has period T/2: its odd harmonics in the eigenbasis
+    are rounding (1e-13 of the even ones), the reduced method with ``half_wave`` forms only
+    k = 2, 4, ..., 2H, and its multipliers equal those from every harmonic (1e-12, matched
+    nearest to nearest), with the same stability and method."""
+    import numpy.linalg as la
+
+    from conductor_cli.engine.floquet_perturbation import eigenbasis_harmonics
+    from conductor_cli.engine.hill_floquet import averaged_jacobian
+    from conductor_cli.engine.reduced_floquet import reduced_floquet
+
+    params = ModelParams().with_values(beam_modes=8)
+    problem = PeriodicOrbitProblem(ConductorModel(params), omega_ref=356.0)
+    hb = problem.hb
+    fams = compute_families(Case(params, RANGE))
+    points = [p for b in fams for p in _points(b, 4)]
+    for p in points:
+        assert is_half_wave_symmetric(hb, p.z)
+        C, _ = hb.split(p.z)
+        _, V = la.eig(averaged_jacobian(hb, C, p.omega_s))
+        every = eigenbasis_harmonics(hb, C, p.omega_s, V, la.inv(V))
+        even = eigenbasis_harmonics(hb, C, p.omega_s, V, la.inv(V), even_only=True)
+        assert list(even.harmonic_numbers) == list(range(2, 2 * hb.harmonics + 1, 2))
+        pos, _ = every.matrices()
+        odd_size = np.max(np.abs(pos[0::2]))
+        assert odd_size <= 1e-13 * np.max(np.abs(pos[1::2]))
+        assert np.array_equal(even.matrices()[0], pos[1::2])
+        a = reduced_floquet(hb, p.z, p.omega_s)
+        b = reduced_floquet(hb, p.z, p.omega_s, half_wave=True)
+        nearest = np.array([b.multipliers[np.argmin(np.abs(b.multipliers - m))]
+                            for m in a.multipliers])
+        assert np.max(np.abs(nearest - a.multipliers)) <= 1e-12
+        assert (a.converged, a.split, a.stable) == (b.converged, b.split, b.stable)

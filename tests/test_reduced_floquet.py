@@ -148,6 +148,7 @@ def test_second_order_of_a_two_by_two_system_is_the_exact_expansion():
 
     class Harmonics:
         count = 1
+        harmonic_numbers = np.array([1])
 
         def __init__(self, eps):
             self.eps = eps
@@ -327,6 +328,7 @@ class _CosineCoupling:
     exponent (the core) modulated at order one (g), coupled to the first by eps."""
 
     count = 1
+    harmonic_numbers = np.array([1])
 
     def __init__(self, eps: float, g: float):
         self.M1 = np.array([[0.0, eps], [eps, g]], dtype=complex)
@@ -393,6 +395,7 @@ def test_floquet_core_with_a_constant_core_is_the_plain_second_order():
 
     class Random:
         count = 2
+        harmonic_numbers = np.array([1, 2])
         mats = [0.05 * (rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n)))
                 for _ in range(4)]
         for m in mats:

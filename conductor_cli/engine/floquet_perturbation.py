@@ -103,7 +103,11 @@ class EigenbasisHarmonics:
         M_k = stretch_k G_s + A_w Q_k B_w + sum_r coef_r[k] left_r right_r^T
 
     M_-k is the same with the conjugate time harmonics (stretch, Q, coef: the Jacobian is
-    real). ``matrix(i, negative)`` forms one (2d x 2d) at a time."""
+    real). ``matrix(i, negative)`` forms one (2d x 2d) at a time. Layer i holds the harmonic
+    k = ``orders[i]`` (:attr:`harmonic_numbers`; by default k = i + 1): at a half-wave
+    symmetric orbit the Jacobian has period T/2, its odd harmonics vanish (rounding), and
+    only the even ones k = 2, 4, ..., 2H are kept (:func:`eigenbasis_harmonics`,
+    ``even_only``)."""
 
     stretch: np.ndarray  # (2H,)
     G_s: np.ndarray  # (2d, 2d)
@@ -117,22 +121,29 @@ class EigenbasisHarmonics:
     sd_coef: np.ndarray | None = None  # (2, N, 2H): harmonics of d(b w')/dw, d(b w')/dw'
     sd_right: np.ndarray | None = None  # (2, N, 2d): V_w, V_w'
     conjugate_of: np.ndarray | None = None  # (2d,) column of V that is each one's conjugate
+    orders: np.ndarray | None = None  # (count,) the harmonic k of each layer; None: 1..count
 
     @property
     def count(self) -> int:
         return self.stretch.size
 
+    @property
+    def harmonic_numbers(self) -> np.ndarray:
+        """The harmonic k of each layer i (k omega the layer's frequency)."""
+        return np.arange(1, self.count + 1) if self.orders is None else self.orders
+
     def matrix(self, i: int, negative: bool = False, rows=slice(None), cols=slice(None)
                ) -> np.ndarray:
-        """M_k (``negative``: M_-k) for k = i + 1, optionally only some rows and columns."""
+        """M_k (``negative``: M_-k) of layer i (k = harmonic_numbers[i]), optionally only
+        some rows and columns."""
         full = self._full
         if full is not None:
             return full[int(negative)][i][rows][:, cols]
         return self._stack(slice(i, i + 1), negative, rows, cols)[0]
 
     def matrices(self, rows=slice(None), cols=slice(None)) -> tuple[np.ndarray, np.ndarray]:
-        """(M_k, M_-k) for every k = 1..2H at once, only ``rows`` and ``cols``: two stacks
-        (2H, |rows|, |cols|), layer i equal to :meth:`matrix` (i)."""
+        """(M_k, M_-k) for every layer at once, only ``rows`` and ``cols``: two stacks
+        (count, |rows|, |cols|), layer i equal to :meth:`matrix` (i)."""
         full = self._full
         if full is not None:
             return tuple(m[:, rows][:, :, cols] for m in full)
@@ -196,11 +207,15 @@ def conjugate_columns(V: np.ndarray) -> np.ndarray | None:
 
 
 def eigenbasis_harmonics(hb: HarmonicBalance, C: np.ndarray, omega_s: float, V: np.ndarray,
-                         V_inv: np.ndarray) -> EigenbasisHarmonics:
+                         V_inv: np.ndarray, even_only: bool = False) -> EigenbasisHarmonics:
     """The factored M_k = V^-1 J_k V, J_k the harmonics (k = 1..2H) of the model's Jacobian
-    along the orbit C (structure: module docstring)."""
+    along the orbit C (structure: module docstring). ``even_only``: for a half-wave
+    symmetric orbit (engine/half_wave.py), whose Jacobian J(theta + pi) = J(theta) has no
+    odd harmonics, only k = 2, 4, ..., 2H (the odd ones are rounding, 1e-16 of the even)."""
     m, p = hb.model, hb.model.params
     H2 = 2 * hb.harmonics
+    orders = np.arange(2, H2 + 1, 2) if even_only else None
+    keep = slice(None) if orders is None else orders - 1
     X = hb.samples(C)
     w, q, qd = X[m.iw], X[m.iq], X[m.iqd]
     ks = m.modal_wavenumber_sq
@@ -230,17 +245,20 @@ def eigenbasis_harmonics(hb: HarmonicBalance, C: np.ndarray, omega_s: float, V: 
               "sd_coef": np.stack([harmonics_of_samples(d_w, H2),
                                    harmonics_of_samples(d_wd, H2)]),
               "sd_right": np.stack([V[m.iw], V[m.iwd]])}
+    if "sd_coef" in sd:
+        sd["sd_coef"] = sd["sd_coef"][:, :, keep]
     return EigenbasisHarmonics(
-        stretch=harmonics_of_samples(0.25 * p.lambda_ * (ks @ w**2), H2),
+        stretch=harmonics_of_samples(0.25 * p.lambda_ * (ks @ w**2), H2)[keep],
         G_s=-V_inv[:, wdd] @ (Minv @ (ks[:, None] * V[m.iw])),
         A_w=V_inv[:, wdd] @ (-0.5 * p.lambda_ * (Minv @ kCw)),
-        Q=_basis_product_harmonics(hb, H2),
+        Q=_basis_product_harmonics(hb, H2)[keep],
         B_w=kCw.T @ V[m.iw],
-        coef=np.concatenate(coef),
+        coef=np.concatenate(coef)[:, keep],
         left=np.stack(left, axis=1),
         right=np.stack(right),
         **sd,
         conjugate_of=conjugate_columns(V),
+        orders=orders,
     )
 
 
@@ -269,10 +287,10 @@ def negligible_terms(bound, gap_min, size_period: float, negligible: float):
 
 def _harmonics_kept(M: EigenbasisHarmonics, omega: float, diff: np.ndarray,
                     size_period: float, negligible: float):
-    """(k omega, M_k, M_-k) for k = 1..2H, without the harmonics :func:`_negligible_harmonic`
-    skips."""
-    for i in range(M.count):
-        k = (i + 1) * omega
+    """(k omega, M_k, M_-k) for the harmonics k of M, without those
+    :func:`_negligible_harmonic` skips."""
+    for i, order in enumerate(M.harmonic_numbers):
+        k = float(order) * omega
         pos, neg = M.matrix(i), M.matrix(i, True)
         if not _negligible_harmonic(pos, neg, diff, k, size_period, negligible):
             yield k, pos, neg

@@ -528,7 +528,8 @@ class PeriodicOrbitProblem:
             if not core and not self._tries_plain_split():
                 return self.monodromy_floquet(z, omega_s)
             result = reduced_floquet(self._hb(omega_s), z, self._omega_s(omega_s),
-                                     steps=self.settings.core_steps, floquet_core=core)
+                                     steps=self.settings.core_steps, floquet_core=core,
+                                     half_wave=self.settings.half_wave and self.axis is None)
             if not core:
                 self._split_failures = 0 if result.converged else self._split_failures + 1
             if result.converged:

@@ -84,6 +84,7 @@ from conductor_cli.engine.floquet_perturbation import (
     negligible_terms,
     pair_terms,
 )
+from conductor_cli.engine.half_wave import is_half_wave_symmetric
 from conductor_cli.engine.harmonic_balance import HarmonicBalance
 from conductor_cli.engine.hill_floquet import averaged_jacobian
 
@@ -163,7 +164,7 @@ def _time_parts(M: EigenbasisHarmonics, rows, cols, omega: float, times: np.ndar
     """P[rows, cols](t) = sum_{k != 0} M_k[rows, cols] e^{i k omega t} at ``times``:
     (m, |rows|, |cols|)."""
     pos, neg = M.matrices(rows, cols)
-    phase = np.exp(1j * omega * np.outer(times, np.arange(1, M.count + 1)))
+    phase = np.exp(1j * omega * np.outer(times, M.harmonic_numbers))
     count, a, b = pos.shape
     # one matrix product over the harmonics (BLAS: np.einsum without a path loops in C,
     # 148.0 s against 107.8 s for the Aster 1..100 fold branch)
@@ -312,12 +313,12 @@ def pair_monodromies(lam: np.ndarray, M: EigenbasisHarmonics, pairs: np.ndarray,
         full = M.matrix(i, negative, rows=members, cols=members).reshape(p, 2, p, 2)
         return full[idx, :, idx, :]  # (p, 2, 2)
 
-    pos = np.stack([blocks(i, False) for i in range(M.count)])  # (2H, p, 2, 2)
+    pos = np.stack([blocks(i, False) for i in range(M.count)])  # (count, p, 2, 2)
     neg = np.stack([blocks(i, True) for i in range(M.count)])
     diag = lam[pairs]  # (p, 2)
 
     def jacobian_at(times):
-        phase = np.exp(1j * omega * np.outer(times, np.arange(1, M.count + 1)))
+        phase = np.exp(1j * omega * np.outer(times, M.harmonic_numbers))
         out = (np.einsum("mk,kpab->mpab", phase, pos)
                + np.einsum("mk,kpab->mpab", np.conj(phase), neg))
         out[:, :, 0, 0] += diag[:, 0]
@@ -636,11 +637,13 @@ def _assembled(mu_core, core_trivial: int, mu_other, **fields) -> ReducedFloquet
 def reduced_floquet(
     hb: HarmonicBalance, z: np.ndarray, omega_s: float, steps: int = 256,
     ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int | None = None,
-    max_rounds: int = 6, floquet_core: bool = True,
+    max_rounds: int = 6, floquet_core: bool = True, half_wave: bool = False,
 ) -> ReducedFloquetResult:
     """Floquet multipliers of the orbit z at omega_s by the method of the module docstring;
     ``floquet_core=False`` stops after the plain split (unresolved when it does not
-    converge: for small systems whose monodromy costs less than the Floquet core's rounds)."""
+    converge: for small systems whose monodromy costs less than the Floquet core's rounds).
+    ``half_wave``: at a half-wave symmetric orbit the Jacobian's harmonics are only the even
+    ones (engine/half_wave.py), and only those are formed and summed."""
     C, omega = hb.split(z)
     period = 2.0 * np.pi / omega
     lam, V = np.linalg.eig(averaged_jacobian(hb, C, omega_s))
@@ -648,7 +651,8 @@ def reduced_floquet(
     # much (the plain split keeps its own, PLAIN_MAX_CORE)
     core_limit = min(MAX_CORE, lam.size // 2) if max_core is None else max_core
     V_inv = np.linalg.inv(V)
-    M = eigenbasis_harmonics(hb, C, omega_s, V, V_inv)
+    M = eigenbasis_harmonics(hb, C, omega_s, V, V_inv,
+                             even_only=half_wave and is_half_wave_symmetric(hb, z))
     pairs = pair_terms(lam, M, omega, period)
     ratio = np.max(pairs.ratio, axis=1)
     core = core_set(lam, ratio, np.zeros(lam.size), omega, ratio_tol, np.inf)
