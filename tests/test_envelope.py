@@ -468,6 +468,65 @@ def test_optimise_runs_one_envelope_per_evaluation_at_the_physical_damper_positi
     assert str(result.best.result.status) == "band_maximum"
 
 
+def test_optimise_searches_the_largest_strain_on_candidate_modes_and_certifies_them(
+        tmp_path, monkeypatch):
+    """The largest-strain objective on candidate modes (optimise.py, "Candidate modes"),
+    the envelope replaced by known strains per mode of the position x: s_2 = 100 + 20
+    (x - 1.3)^2, s_3 = 70 + 1500 (x - 1.1)^2, s_4 = 50. The whole envelope at the scan's
+    middle (x = 1.1: 100.8, 70, 50) makes mode 2 the only candidate; its optimum x = 1.3
+    is not certified (the whole envelope there is 130, mode 3), so mode 3 joins and the
+    second round's optimum, where s_2 = s_3 (x = 1.24158, 100.07), is certified by the
+    whole envelope there. Candidate envelopes run only their modes, in the directory of
+    their position (the whole one's jobs there are reused), and the objective over the
+    candidates is never above the whole band's (a lower bound)."""
+    import conductor_cli.study.envelope as envelope_module
+    from conductor_cli.study.envelope import EnvelopeObjective
+    from conductor_cli.study.optimise import XTOL, optimise
+
+    study = parse_study(small_span(optimise=OPTIMISE_X_S), file="small_env.yaml")
+    strains = {2: lambda x: 100 + 20 * (x - 1.3) ** 2, 3: lambda x: 70 + 1500 * (x - 1.1) ** 2,
+               4: lambda x: 50.0}
+    calls = []
+
+    def fake(study_at, out_dir, objective, jobs=1, modes=None, **_):
+        x = study_at.base_params.dampers[0].xi_s * study_at.physical.conductor.L
+        run = sorted(strains) if modes is None else sorted(modes)
+        calls.append((x, None if modes is None else frozenset(modes), out_dir.name))
+        maxima = {j: float(strains[j](x)) for j in run}
+        top = max(maxima, key=maxima.get)
+        summary = {"status": "ok", "modes": [{"j": j} for j in run], "modes_not_ok": [],
+                   "max_microstrain_pp": {"value": maxima[top], "mode": top},
+                   "max_y_mm": {"value": 3.0}}
+        return EnvelopeObjective(maxima[top], "ok", summary, mode_maxima=maxima)
+
+    monkeypatch.setattr(envelope_module, "envelope_objective", fake)
+    result = optimise(study, work_dir=tmp_path / "envelopes")
+    from scipy.optimize import brentq
+
+    x = result.values["conductor.dampers.1.x_s"]
+    crossing = brentq(lambda u: strains[2](u) - strains[3](u), 1.15, 1.3, xtol=1e-14)
+    assert abs(crossing - 1.24158) < 1e-5 and abs(x - crossing) < 2 * XTOL
+    cand = result.optimiser["candidate_modes"]
+    assert cand["used"] and cand["certified"] and len(cand["rounds"]) == 2
+    assert [r["candidates"] for r in cand["rounds"]] == [[2], [2, 3]]
+    assert not cand["rounds"][0]["certified"] and cand["rounds"][0]["whole_governing_mode"] == 3
+    assert abs(cand["rounds"][0]["optimum"]["conductor.dampers.1.x_s"] - 1.3) < 2 * XTOL
+    assert result.best.result.value == pytest.approx(max(f(x) for f in strains.values()),
+                                                     rel=1e-12)
+    whole = [c for c in calls if c[1] is None]
+    assert len(whole) == 3 and whole[0][0] == pytest.approx(1.1)
+    # one directory per position, whatever modes ran there
+    by_dir = {}
+    for xc, _, name in calls:
+        by_dir.setdefault(name, set()).add(round(xc, 12))
+    assert all(len(v) == 1 for v in by_dir.values())
+    for e in result.evaluations:  # the candidates' value is a lower bound
+        xe = e.values["conductor.dampers.1.x_s"]
+        assert e.result.value <= max(f(xe) for f in strains.values()) + 1e-12
+        assert e.modes in ("all", "candidates")
+    assert str(result.status) in ("ok", "structure_change"), result.notes
+
+
 @pytest.mark.xdist_group("test_envelope")
 def test_the_optimiser_evaluates_the_real_envelope(small_run, tmp_path):
     """One evaluation of the envelope objective at the study's own damper position, its

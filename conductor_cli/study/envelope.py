@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -308,21 +308,37 @@ OBJECTIVES = {"max_microstrain_pp": "largest clamp strain over the band [microst
 
 @dataclass(frozen=True)
 class EnvelopeObjective:
-    """The value of an envelope objective, the envelope's status and its summary."""
+    """The value of an envelope objective, the envelope's status and its summary; for the
+    largest strain, each mode's largest clamp strain over its stable orbits at the grid
+    speeds (``mode_maxima``, j -> microstrain p-p: the value is their largest)."""
 
     value: float
     status: str
     summary: dict[str, Any]
+    mode_maxima: dict[int, float] = field(default_factory=dict)
+
+
+def only_modes(mode_study, modes):
+    """The mode study of :func:`envelope_study` with only the modes j in ``modes`` (each
+    point, and so each job, unchanged: the same hashes as in the whole study)."""
+    keep = set(int(j) for j in modes)
+    points = tuple(pt for pt in mode_study.points if int(pt.values["lock_in_mode"]) in keep)
+    return replace(mode_study, sweep={"lock_in_mode": [pt.values["lock_in_mode"]
+                                                        for pt in points]},
+                   points=tuple(replace(pt, index=n) for n, pt in enumerate(points)))
 
 
 def envelope_objective(study, out_dir, objective: str = "max_microstrain_pp", *,
-                       jobs: int = 1, backend: str = "fork", force: bool = False
-                       ) -> EnvelopeObjective:
+                       jobs: int = 1, backend: str = "fork", force: bool = False,
+                       modes=None) -> EnvelopeObjective:
     """Run the envelope of ``study`` (quietly, no plots, results and cache in ``out_dir``)
     and return the ``objective`` (:data:`OBJECTIVES`) with the envelope's status; value nan
     when the envelope has no such number (no stable orbit, no clamp data, no distribution).
     For ``conductor optimise``: a damper position changes the study, so each evaluation is
-    its own set of jobs (its own hashes; a repeated position is a cache hit)."""
+    its own set of jobs (its own hashes; a repeated position is a cache hit). ``modes``:
+    only those lock-in modes j (of the band's selection; :func:`only_modes`), the envelope
+    of a subset, whose largest strain is a lower bound of the whole band's (the largest of
+    the same modes' maxima)."""
     from pathlib import Path
 
     from conductor_cli.study.io import read_json
@@ -332,15 +348,29 @@ def envelope_objective(study, out_dir, objective: str = "max_microstrain_pp", *,
         raise ParameterError("objective", f"unknown objective {objective!r}; valid: "
                              + ", ".join(OBJECTIVES))
     mode_study, _ = envelope_study(study)
+    if modes is not None:
+        mode_study = only_modes(mode_study, modes)
+    if not mode_study.points:
+        return EnvelopeObjective(value=math.nan, status="failed",
+                                 summary={"modes": [], "reason": "no selected mode in "
+                                          "the subset"})
     run_study(mode_study, out_dir, jobs=jobs, backend=backend, force=force,
               compute=envelope_compute, plot=False, warn=lambda message: None)
     summary = read_json(Path(out_dir) / "envelope.json") or {}
+    maxima: dict[int, float] = {}
+    if objective == "max_microstrain_pp":
+        table = Path(out_dir) / "envelope.csv"
+        if table.exists():
+            rows = pd.read_csv(table, usecols=["mode", "microstrain_pp"]).dropna()
+            maxima = {int(j): float(v) for j, v in
+                      rows.groupby("mode")["microstrain_pp"].max().items()}
     if objective == "damage_per_year":
         value = (summary.get("fatigue") or {}).get("damage_per_year")
     else:
         value = (summary.get(objective) or {}).get("value")
     return EnvelopeObjective(value=float(value) if value is not None else math.nan,
-                             status=str(summary.get("status", "failed")), summary=summary)
+                             status=str(summary.get("status", "failed")), summary=summary,
+                             mode_maxima=maxima)
 
 
 __all__ = [
@@ -349,6 +379,7 @@ __all__ = [
     "EnvelopeObjective",
     "envelope_objective",
     "EnvelopeSettings",
+    "only_modes",
     "envelope_compute",
     "envelope_study",
     "parse_envelope_block",

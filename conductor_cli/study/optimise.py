@@ -56,6 +56,15 @@ TOLERANCE_STEP = 0.01
 MAX_LOCAL_EVALUATIONS = 80
 #: a value that cannot be read (no branch) enters the search as this
 NO_VALUE = 1e300
+#: the largest-strain envelope objective searches on candidate modes (module docs, "Candidate
+#: modes"): every mode whose largest strain at a whole envelope is within this fraction of
+#: that envelope's largest
+CANDIDATE_MARGIN = 0.15
+#: searches on candidate modes before the result says candidates_not_certified
+MAX_CANDIDATE_ROUNDS = 3
+#: candidate modes only when they are at most this share of the band's modes (else the
+#: whole envelopes cost less than the candidates' rounds and certificates)
+CANDIDATE_MAX_SHARE = 0.5
 #: the peak curve's lowest point may lie below the optimum by this much (relative) before
 #: the result says ``peak_curve_lower``: the optimiser's xatol (1e-3 of the range) on a
 #: quadratic minimum costs ~1e-7 relative in the objective for the curves measured here
@@ -64,6 +73,7 @@ PEAK_CURVE_RTOL = 1e-6
 
 class OptimumStatus(StrEnum):
     INCOMPLETE = "incomplete"
+    CANDIDATES_NOT_CERTIFIED = "candidates_not_certified"
     NOT_LOCATED = "not_located"
     NEIGHBOUR_LOWER = "neighbour_lower"
     PEAK_CURVE_LOWER = "peak_curve_lower"
@@ -75,14 +85,17 @@ class OptimumStatus(StrEnum):
 @dataclass(frozen=True)
 class Evaluation:
     """One objective evaluation at ``values`` (key -> value), made in ``stage`` (scan,
-    search, tolerance)."""
+    search, tolerance, certificate) on ``modes`` ('all', or 'candidates': an envelope
+    objective on the candidate modes of the module docs)."""
 
     values: dict[str, float]
     result: ObjectiveValue
     stage: str
+    modes: str = "all"
 
     def to_dict(self) -> dict[str, Any]:
-        return {**self.values, "stage": self.stage, **self.result.to_dict()}
+        return {**self.values, "stage": self.stage, "modes": self.modes,
+                **self.result.to_dict()}
 
 
 @dataclass(frozen=True)
@@ -123,6 +136,10 @@ class _Objective:
         self.best: tuple[float, Families] | None = None
         self.envelope_run = envelope_run or {}
         self.envelopes: list[dict[str, Any]] = []
+        self.modes: frozenset[int] | None = None  # candidate modes (None: every mode)
+        self.mode_maxima: dict[tuple, dict[int, float]] = {}  # whole envelopes' per mode
+        self.mode_counts: dict[tuple, int] = {}  # whole envelopes' modes
+        self._dirs: dict[tuple, str] = {}
 
     def _envelope(self, values: dict[str, float]):
         """(ObjectiveValue, no families) of the study's envelope at ``values``: the base
@@ -135,25 +152,34 @@ class _Objective:
 
         study = replace(self.study, base_params=self.spec.params_at(self.study.base_params,
                                                                     values))
-        out = Path(self.envelope_run["work_dir"]) / f"envelope_{len(self.envelopes):03d}"
+        key = tuple(values[k] for k in self.spec.keys)
+        # one directory per position: its mode jobs serve every evaluation there (a subset
+        # of candidate modes, more candidates, the whole band: the jobs are resumed)
+        name = self._dirs.setdefault(key, f"envelope_{len(self._dirs):03d}")
+        out = Path(self.envelope_run["work_dir"]) / name
         run = envelope_objective(study, out, self.objective.envelope,
-                                 jobs=self.envelope_run.get("jobs", 1))
+                                 jobs=self.envelope_run.get("jobs", 1), modes=self.modes)
+        if self.modes is None:
+            self.mode_maxima[key] = run.mode_maxima
+            self.mode_counts[key] = len(run.summary.get("modes", []))
         self.envelopes.append({**values, "dir": out.name, "status": run.status,
-                               "value": run.value})
+                               "value": run.value,
+                               "modes": len(run.summary.get("modes", []))})
         return envelope_value(run), Families((), (), ResultStatus.COMPLETE)
 
     def __call__(self, values: dict[str, float], stage: str) -> Evaluation:
         key = tuple(float(values[k]) for k in self.spec.keys)
-        if key in self.cache:
-            return self.cache[key]
+        if (key, self.modes) in self.cache:
+            return self.cache[(key, self.modes)]
         if self.objective.envelope is not None:
             result, families = self._envelope(dict(zip(self.spec.keys, key, strict=True)))
         else:
             params = self.spec.params_at(self.case.params, values)
             families = compute_families(self.case.with_params(params))
             result = self.objective.evaluate(families, self.context)
-        ev = Evaluation(dict(zip(self.spec.keys, key, strict=True)), result, stage)
-        self.cache[key] = ev
+        ev = Evaluation(dict(zip(self.spec.keys, key, strict=True)), result, stage,
+                        "all" if self.modes is None else "candidates")
+        self.cache[(key, self.modes)] = ev
         self.evaluations.append(ev)
         if self.best is None or result.value < self.best[0]:
             self.best = (result.value, families)
@@ -210,6 +236,76 @@ def _search_two(f: _Objective, spec: OptimiseSpec, n: int) -> dict[str, Any]:
     return {"method": "grid scan + Nelder-Mead with bounds (scipy.optimize.minimize)",
             "scan_points": n * n, "start": at(x0), "converged": bool(res.success),
             "message": str(res.message), "local_evaluations": int(res.nfev)}
+
+
+def _search(f: _Objective, spec: OptimiseSpec, n: int) -> dict[str, Any]:
+    if len(spec.keys) == 1:
+        key = spec.keys[0]
+        return _search_one(f, key, *spec.bounds[key], n)
+    return _search_two(f, spec, n)
+
+
+def _middle(spec: OptimiseSpec, n: int) -> dict[str, float]:
+    """The scan point nearest the middle of the bounds (of each key)."""
+    out = {}
+    for key in spec.keys:
+        lo, hi = spec.bounds[key]
+        xs = _scan_values(lo, hi, n) if len(spec.keys) == 1 else lo + np.linspace(
+            0.0, 1.0, n) * (hi - lo)
+        out[key] = float(xs[n // 2])
+    return out
+
+
+def candidate_modes(maxima: dict[int, float], margin: float = CANDIDATE_MARGIN
+                    ) -> frozenset[int]:
+    """The modes whose largest strain is within ``margin`` (a fraction) of the largest."""
+    top = max(maxima.values())
+    return frozenset(j for j, v in maxima.items() if v >= (1.0 - margin) * top)
+
+
+def _candidate_search(f: _Objective, spec: OptimiseSpec, n: int):
+    """The search of the largest-strain envelope objective on candidate modes (module docs):
+    (the optimiser's record, the candidate evaluation at the optimum, the whole envelope's
+    evaluation there, certified); (record, None, None, False) when the whole envelope at the
+    middle has no strain per mode (the whole envelopes are then searched)."""
+    f.modes = None
+    middle = _middle(spec, n)
+    f(middle, "scan")
+    at = tuple(middle[k] for k in spec.keys)
+    maxima = f.mode_maxima.get(at) or {}
+    modes = candidate_modes(maxima) if maxima else frozenset()
+    if not maxima or len(modes) > CANDIDATE_MAX_SHARE * f.mode_counts.get(at, 0):
+        record = _search(f, spec, n)
+        record["candidate_modes"] = {"used": False, "reason": (
+            "the whole envelope at the scan's middle has no clamp strain per mode"
+            if not maxima else f"{len(modes)} of its {f.mode_counts.get(at, 0)} modes "
+            f"are candidates (more than {CANDIDATE_MAX_SHARE:.0%}): whole envelopes")}
+        return record, None, None, False
+    rounds = []
+    for _ in range(MAX_CANDIDATE_ROUNDS):
+        f.modes = modes
+        record = _search(f, spec, n)
+        own = [e for key, e in f.cache.items() if key[1] == modes]
+        best = min(own, key=lambda e: e.result.value)
+        f.modes = None
+        whole = f(best.values, "certificate")
+        certified = whole.result.value == best.result.value
+        rounds.append({"candidates": sorted(modes), "optimum": dict(best.values),
+                       "candidate_value": best.result.value,
+                       "whole_value": whole.result.value,
+                       "whole_governing_mode": whole.result.branch,
+                       "certified": bool(certified)})
+        if certified:
+            break
+        grown = modes | candidate_modes(f.mode_maxima[tuple(best.values[k]
+                                                            for k in spec.keys)])
+        if grown == modes:  # (cannot happen: the whole envelope's governing mode is new)
+            break
+        modes = grown
+    f.modes = modes
+    record["candidate_modes"] = {"used": True, "margin": CANDIDATE_MARGIN,
+                                 "rounds": rounds, "certified": bool(certified)}
+    return record, best, whole, bool(certified)
 
 
 def _tolerance(f: _Objective, best: Evaluation, spec: OptimiseSpec) -> dict[str, Any]:
@@ -354,19 +450,33 @@ def optimise(study: Study, progress: Callable[[Evaluation], None] | None = None,
         raise ValueError("an envelope objective needs a work_dir for its envelopes")
     f = _Objective(study, spec, progress, {"work_dir": work_dir, "jobs": jobs})
     n = spec.scan or (9 if len(spec.keys) == 1 else 5)
-    if len(spec.keys) == 1:
-        key = spec.keys[0]
-        record = _search_one(f, key, *spec.bounds[key], n)
+    whole = None
+    if OBJECTIVES[spec.objective].envelope == "max_microstrain_pp":
+        record, best, whole, certified = _candidate_search(f, spec, n)
+    if whole is None:
+        if OBJECTIVES[spec.objective].envelope != "max_microstrain_pp":
+            record = _search(f, spec, n)
+        best = min(f.evaluations, key=lambda e: e.result.value)
+        compared = f.evaluations
     else:
-        record = _search_two(f, spec, n)
-    best = min(f.evaluations, key=lambda e: e.result.value)
+        # the candidate evaluations of the last round are compared with one another (the
+        # same modes); the optimum carries the whole envelope's completeness
+        compared = [e for key, e in f.cache.items() if key[1] == f.modes]
+        best = replace(best, result=replace(best.result, complete=whole.result.complete))
     families = f.best[1]
     tolerance = _tolerance(f, best, spec)
     curve = peak_curve_check(f, best, families) if peak_curve else None
     status, notes = _status(best, tolerance, spec, curve)
+    if whole is not None and not certified:
+        notes = (f"the candidate modes were not certified in {MAX_CANDIDATE_ROUNDS} "
+                 f"rounds: the whole envelope at the optimum ({whole.result.value:.6g}, mode "
+                 f"{whole.result.branch}) is above the candidates' ({best.result.value:.6g})",
+                 ) + notes
+        order = list(OptimumStatus)
+        status = min(status, OptimumStatus.CANDIDATES_NOT_CERTIFIED, key=order.index)
     record["evaluations"] = len(f.evaluations)
     if f.envelopes:
         record["envelopes"] = f.envelopes  # one envelope run per evaluation
     return OptimumResult(spec, dict(best.values), best, tuple(f.evaluations), tolerance,
-                         tuple(structure_changes(f.evaluations, spec)), status, notes,
+                         tuple(structure_changes(compared, spec)), status, notes,
                          record, families, curve)

@@ -8,7 +8,8 @@
 ``optimum_branches.csv``   the branches at the optimum (the sweep CSV's columns, with the
                            optimised keys in front and the engineering columns of a physical
                            study)
-``objective.csv``          every evaluation (key values, objective, status, stage), sorted by
+``objective.csv``          every evaluation (key values, objective, status, stage, modes:
+                           'all' or 'candidates', the candidate modes' lower bound), sorted by
                            the keys: the objective's curve around the optimum
 ``objective.png/.svg``     that curve (one key) or the evaluated points (two keys), optimum
                            marked
@@ -89,7 +90,7 @@ def evaluations_frame(result: OptimumResult) -> pd.DataFrame:
         rows.append({**e.values, "objective": r.value, "amplitude": r.amplitude,
                      "omega_s": r.omega_s, "omega": r.omega,
                      "stress_mpa": r.stress_mpa, "status": str(r.status),
-                     "complete": r.complete, "stage": e.stage,
+                     "complete": r.complete, "stage": e.stage, "modes": e.modes,
                      "signature": " ".join(str(s) for s in r.signature)})
     df = pd.DataFrame(rows)
     if df["stress_mpa"].isna().all():
@@ -108,7 +109,8 @@ def write_optimum(study: Study, result: OptimumResult, out_dir: Path) -> list[Pa
                write_csv(out_dir / OBJECTIVE_CSV, evals)]
     curve = (result.peak_curve or {}).get("curve")
     written += write_objective_plot(evals, result.values, result.spec.objective,
-                                    out_dir / "objective", title=study.name, curve=curve)
+                                    out_dir / "objective", title=study.name, curve=curve,
+                                    best_value=result.best.result.value)
     return written
 
 
@@ -123,11 +125,22 @@ def summary_lines(study: Study, result: OptimumResult) -> list[str]:
              f"optimum: {where}   objective = {best.value:.6g} {unit}   (status "
              f"{result.status})"]
     if str(best.status) == "band_maximum":
-        envelopes = result.optimiser.get("envelopes", [])
-        lines.append(f"  over the envelope's band ({len(envelopes)} envelopes evaluated): "
+        whole = sum(e.modes == "all" for e in result.evaluations)
+        partial = len(result.evaluations) - whole
+        cand = result.optimiser.get("candidate_modes") or {}
+        what = f"{whole} whole envelopes" + (f" and {partial} on candidate modes"
+                                              if partial else "")
+        lines.append(f"  over the envelope's band ({what} evaluated): "
                      f"largest strain in mode {best.branch}, largest amplitude "
                      f"{best.amplitude_mm if best.amplitude_mm is not None else math.nan:.4g}"
                      f" mm; envelope {'ok' if best.complete else 'not ok'}")
+        if cand.get("used"):
+            rounds = cand["rounds"]
+            lines.append(f"  candidate modes: {len(rounds[-1]['candidates'])} (within "
+                         f"{cand['margin']:.0%} of a whole envelope's largest strain), "
+                         f"{len(rounds)} round(s), "
+                         + ("certified by the whole envelope at the optimum"
+                            if cand["certified"] else "NOT certified"))
     else:
         lines.append(f"  amplitude {best.amplitude:.6g} at omega_s = {best.omega_s:.6g}, "
                      f"omega = {best.omega:.6g} ({best.status}, branch {best.branch}, "

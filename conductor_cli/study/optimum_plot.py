@@ -18,9 +18,14 @@ def _label(key: str) -> str:
 
 
 def _one_key(ax, evals: pd.DataFrame, key: str, optimum: dict, objective: str,
-             curve=None) -> None:
+             curve=None, best_value: float | None = None) -> None:
     finite = evals[evals["objective"] < float("inf")]
-    ax.plot(finite[key], finite["objective"], color="0.4", lw=1.0, zorder=1)
+    whole = finite[finite["modes"] == "all"] if "modes" in finite else finite
+    line = finite if len(whole) == len(finite) else finite[finite["modes"] != "all"]
+    ax.plot(line[key], line["objective"], color="0.4", lw=1.0, zorder=1)
+    if len(whole) < len(finite):  # a search on candidate modes: its whole envelopes
+        ax.plot(whole[key], whole["objective"], ls="none", marker="s", mfc="none",
+                color="k", label="whole envelope", zorder=4)
     if curve:
         ax.plot([c[0] for c in curve], [c[1] for c in curve], color="tab:orange", lw=2.0,
                 alpha=0.6, zorder=0, label="peak curve (extended system)")
@@ -30,8 +35,9 @@ def _one_key(ax, evals: pd.DataFrame, key: str, optimum: dict, objective: str,
         sub = finite[finite["stage"] == stage]
         if len(sub):
             ax.plot(sub[key], sub["objective"], ls="none", label=stage, **style)
-    best = finite.loc[finite["objective"].idxmin()]
-    ax.plot([optimum[key]], [best["objective"]], ls="none", marker="*", ms=12,
+    if best_value is None:
+        best_value = float(finite.loc[finite["objective"].idxmin(), "objective"])
+    ax.plot([optimum[key]], [best_value], ls="none", marker="*", ms=12,
             color="tab:red", label="optimum", zorder=5)
     ax.set_xlabel(_label(key))
     ax.set_ylabel(objective)
@@ -50,15 +56,18 @@ def _two_keys(fig, ax, evals: pd.DataFrame, keys: list[str], optimum: dict,
 
 
 def write_objective_plot(evals: pd.DataFrame, optimum: dict, objective: str, stem: Path,
-                         title: str = "", curve=None) -> list[Path]:
+                         title: str = "", curve=None, best_value: float | None = None
+                         ) -> list[Path]:
     """objective.png and objective.svg (module docs); ``curve``: the peak curve's
-    [[p, amplitude], ...] (one key), drawn beside the evaluations."""
+    [[p, amplitude], ...] (one key), drawn beside the evaluations; ``best_value`` the
+    optimum's objective (default the lowest evaluation: a search on candidate modes has
+    lower bounds below it, and its whole envelopes drawn apart)."""
     keys = list(optimum)
     with plt.rc_context({"svg.hashsalt": "conductor", "font.size": 9}):
         fig, ax = plt.subplots(figsize=PAPER_SIZE, dpi=100, layout="constrained")
         try:
             if len(keys) == 1:
-                _one_key(ax, evals, keys[0], optimum, objective, curve)
+                _one_key(ax, evals, keys[0], optimum, objective, curve, best_value)
             else:
                 _two_keys(fig, ax, evals, keys, optimum, objective)
             ax.legend(loc="best", fontsize=8, frameon=False)
