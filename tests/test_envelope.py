@@ -468,25 +468,16 @@ def test_optimise_runs_one_envelope_per_evaluation_at_the_physical_damper_positi
     assert str(result.best.result.status) == "band_maximum"
 
 
-def test_optimise_searches_the_largest_strain_on_candidate_modes_and_certifies_them(
-        tmp_path, monkeypatch):
-    """The largest-strain objective on candidate modes (optimise.py, "Candidate modes"),
-    the envelope replaced by known strains per mode of the position x: s_2 = 100 + 20
-    (x - 1.3)^2, s_3 = 70 + 1500 (x - 1.1)^2, s_4 = 50. The whole envelope at the scan's
-    middle (x = 1.1: 100.8, 70, 50) makes mode 2 the only candidate; its optimum x = 1.3
-    is not certified (the whole envelope there is 130, mode 3), so mode 3 joins and the
-    second round's optimum, where s_2 = s_3 (x = 1.24158, 100.07), is certified by the
-    whole envelope there. Candidate envelopes run only their modes, in the directory of
-    their position (the whole one's jobs there are reused), and the objective over the
-    candidates is never above the whole band's (a lower bound)."""
-    import conductor_cli.study.envelope as envelope_module
-    from conductor_cli.study.envelope import EnvelopeObjective
-    from conductor_cli.study.optimise import XTOL, optimise
+#: strains per mode of the damper position x (test_optimise_searches_...): mode 2 alone is
+#: a candidate at x = 1.1, whose optimum x = 1.3 mode 3 governs
+_TWO_ROUND_STRAINS = {2: lambda x: 100 + 20 * (x - 1.3) ** 2,
+                      3: lambda x: 70 + 1500 * (x - 1.1) ** 2, 4: lambda x: 50.0}
 
-    study = parse_study(small_span(optimise=OPTIMISE_X_S), file="small_env.yaml")
-    strains = {2: lambda x: 100 + 20 * (x - 1.3) ** 2, 3: lambda x: 70 + 1500 * (x - 1.1) ** 2,
-               4: lambda x: 50.0}
-    calls = []
+
+def _strain_envelope(strains, calls):
+    """An envelope_objective whose modes j have the largest strains strains[j](x) at the
+    damper position x (only the requested modes run); each call recorded in ``calls``."""
+    from conductor_cli.study.envelope import EnvelopeObjective
 
     def fake(study_at, out_dir, objective, jobs=1, modes=None, **_):
         x = study_at.base_params.dampers[0].xi_s * study_at.physical.conductor.L
@@ -499,7 +490,72 @@ def test_optimise_searches_the_largest_strain_on_candidate_modes_and_certifies_t
                    "max_y_mm": {"value": 3.0}}
         return EnvelopeObjective(maxima[top], "ok", summary, mode_maxima=maxima)
 
-    monkeypatch.setattr(envelope_module, "envelope_objective", fake)
+    return fake
+
+
+def test_optimise_on_candidates_not_certified_reports_the_whole_envelope(tmp_path,
+                                                                         monkeypatch):
+    """With one round allowed, the two-round strains end uncertified: the status says
+    candidates_not_certified, the optimum's value is the whole envelope's there (130.0,
+    mode 3), not the candidates' lower bound (100.0), and its tolerance is measured by
+    whole envelopes."""
+    import conductor_cli.study.envelope as envelope_module
+    import conductor_cli.study.optimise as optimise_module
+
+    study = parse_study(small_span(optimise=OPTIMISE_X_S), file="small_env.yaml")
+    calls = []
+    monkeypatch.setattr(envelope_module, "envelope_objective",
+                        _strain_envelope(_TWO_ROUND_STRAINS, calls))
+    monkeypatch.setattr(optimise_module, "MAX_CANDIDATE_ROUNDS", 1)
+    result = optimise_module.optimise(study, work_dir=tmp_path / "envelopes")
+    assert str(result.status) == "candidates_not_certified"
+    cand = result.optimiser["candidate_modes"]
+    assert cand["used"] and not cand["certified"] and len(cand["rounds"]) == 1
+    x = result.values["conductor.dampers.1.x_s"]
+    assert result.best.modes == "all"
+    assert result.best.result.value == pytest.approx(
+        max(f(x) for f in _TWO_ROUND_STRAINS.values()), rel=1e-12)
+    assert result.best.result.value > cand["rounds"][0]["candidate_value"]
+    tolerance = [e for e in result.evaluations if e.stage == "tolerance"]
+    assert tolerance and all(e.modes == "all" for e in tolerance)
+    assert any("not certified" in n for n in result.notes)
+
+
+def test_optimise_searches_whole_envelopes_where_most_modes_are_candidates(tmp_path,
+                                                                          monkeypatch):
+    """Where more than half of the modes are candidates at the scan's middle (here both),
+    every evaluation is a whole envelope, as without candidate modes."""
+    import conductor_cli.study.envelope as envelope_module
+    from conductor_cli.study.optimise import optimise
+
+    study = parse_study(small_span(optimise=OPTIMISE_X_S), file="small_env.yaml")
+    strains = {2: lambda x: 100 + 20 * (x - 1.3) ** 2, 3: lambda x: 95 + 20 * (x - 0.9) ** 2}
+    calls = []
+    monkeypatch.setattr(envelope_module, "envelope_objective", _strain_envelope(strains, calls))
+    result = optimise(study, work_dir=tmp_path / "envelopes")
+    assert not result.optimiser["candidate_modes"]["used"]
+    assert all(c[1] is None for c in calls) and all(e.modes == "all"
+                                                    for e in result.evaluations)
+
+
+def test_optimise_searches_the_largest_strain_on_candidate_modes_and_certifies_them(
+        tmp_path, monkeypatch):
+    """The largest-strain objective on candidate modes (optimise.py, "Candidate modes"),
+    the envelope replaced by known strains per mode of the position x: s_2 = 100 + 20
+    (x - 1.3)^2, s_3 = 70 + 1500 (x - 1.1)^2, s_4 = 50. The whole envelope at the scan's
+    middle (x = 1.1: 100.8, 70, 50) makes mode 2 the only candidate; its optimum x = 1.3
+    is not certified (the whole envelope there is 130, mode 3), so mode 3 joins and the
+    second round's optimum, where s_2 = s_3 (x = 1.24158, 100.07), is certified by the
+    whole envelope there. Candidate envelopes run only their modes, in the directory of
+    their position (the whole one's jobs there are reused), and the objective over the
+    candidates is never above the whole band's (a lower bound)."""
+    import conductor_cli.study.envelope as envelope_module
+    from conductor_cli.study.optimise import XTOL, optimise
+
+    study = parse_study(small_span(optimise=OPTIMISE_X_S), file="small_env.yaml")
+    strains = _TWO_ROUND_STRAINS
+    calls = []
+    monkeypatch.setattr(envelope_module, "envelope_objective", _strain_envelope(strains, calls))
     result = optimise(study, work_dir=tmp_path / "envelopes")
     from scipy.optimize import brentq
 

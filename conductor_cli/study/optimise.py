@@ -20,14 +20,27 @@ computes. The search (docs/continuation.md, "Optimisation"):
    system) over the bounds, started at the optimum; its lowest point must not lie below the
    optimum by more than PEAK_CURVE_RTOL relative (``peak_curve`` in the result).
 
+Candidate modes (the largest-strain envelope objective, docs/continuation.md
+"Optimisation"): the envelope of a subset of the modes gives a lower bound of the band's
+largest strain from the same mode jobs. One whole envelope at the scan's middle value picks
+the candidates (its modes within CANDIDATE_MARGIN of its largest strain); steps 1-3 run on
+the candidates' envelopes; the whole envelope at the optimum certifies it when its largest
+strain is the candidates' (then whole(x*) = cand(x*) <= cand(x) <= whole(x) at every x
+evaluated on those candidates); else its candidates join and the search is repeated
+(MAX_CANDIDATE_ROUNDS, then status ``candidates_not_certified``, the whole envelope's value
+and tolerance reported). Where the candidates are more than
+CANDIDATE_MAX_SHARE of the modes, the whole envelopes are searched.
+
 Discontinuities: each evaluation carries the ``signature`` of the families it came from
 (number of branches, located maxima, folds). Neighbouring evaluations with different
 signatures are reported as *structure changes* (where the objective may jump: a family is
 born or dies, a fold pair appears, the peak moves to a range end).
 
 Status (:class:`OptimumStatus`, most severe first): ``incomplete`` (the families at the
-optimum are incomplete), ``not_located`` (the value at the optimum is not a located
-amplitude maximum), ``neighbour_lower`` (a tolerance neighbour is lower: not a minimum),
+optimum are incomplete), ``candidates_not_certified`` (candidate modes, above: the whole
+envelope at the optimum is above the candidates'), ``not_located`` (the value at the
+optimum is not a located amplitude maximum), ``neighbour_lower`` (a tolerance neighbour is
+lower: not a minimum),
 ``peak_curve_lower`` (a point of the peak curve is lower),
 ``structure_change`` (the family structure changes within the tolerance step: the objective
 may be discontinuous at the optimum), ``at_bound`` (the optimum lies on a bound: a minimum
@@ -295,14 +308,12 @@ def _candidate_search(f: _Objective, spec: OptimiseSpec, n: int):
                        "whole_value": whole.result.value,
                        "whole_governing_mode": whole.result.branch,
                        "certified": bool(certified)})
-        if certified:
-            break
-        grown = modes | candidate_modes(f.mode_maxima[tuple(best.values[k]
-                                                            for k in spec.keys)])
-        if grown == modes:  # (cannot happen: the whole envelope's governing mode is new)
-            break
+        at_best = f.mode_maxima.get(tuple(best.values[k] for k in spec.keys)) or {}
+        grown = modes | candidate_modes(at_best) if at_best else modes
+        if certified or grown == modes or len(rounds) == MAX_CANDIDATE_ROUNDS:
+            break  # (grown == modes: no strain per mode there, nothing to add)
         modes = grown
-    f.modes = modes
+    f.modes = modes  # (the last set searched)
     record["candidate_modes"] = {"used": True, "margin": CANDIDATE_MARGIN,
                                  "rounds": rounds, "certified": bool(certified)}
     return record, best, whole, bool(certified)
@@ -458,25 +469,35 @@ def optimise(study: Study, progress: Callable[[Evaluation], None] | None = None,
             record = _search(f, spec, n)
         best = min(f.evaluations, key=lambda e: e.result.value)
         compared = f.evaluations
-    else:
-        # the candidate evaluations of the last round are compared with one another (the
-        # same modes); the optimum carries the whole envelope's completeness
-        compared = [e for key, e in f.cache.items() if key[1] == f.modes]
+    elif certified:
+        # the optimum carries the whole envelope's completeness; its tolerance runs on the
+        # candidates (lower bounds of the whole band's, module docs)
         best = replace(best, result=replace(best.result, complete=whole.result.complete))
+    else:
+        # not certified: the whole envelope's value at the optimum, its tolerance by whole
+        # envelopes too (the candidates' values there would be lower bounds of it)
+        best = whole
+        f.modes = None
     families = f.best[1]
     tolerance = _tolerance(f, best, spec)
+    if whole is not None:  # the evaluations on the same modes as the optimum's are compared
+        compared = [e for key, e in f.cache.items() if key[1] == f.modes]
     curve = peak_curve_check(f, best, families) if peak_curve else None
     status, notes = _status(best, tolerance, spec, curve)
     if whole is not None and not certified:
-        notes = (f"the candidate modes were not certified in {MAX_CANDIDATE_ROUNDS} "
-                 f"rounds: the whole envelope at the optimum ({whole.result.value:.6g}, mode "
-                 f"{whole.result.branch}) is above the candidates' ({best.result.value:.6g})",
+        rounds = record["candidate_modes"]["rounds"]
+        last = rounds[-1]
+        notes = (f"the candidate modes were not certified in {len(rounds)} "
+                 f"round(s): the whole envelope at the optimum ({whole.result.value:.6g}, mode "
+                 f"{whole.result.branch}) is above the candidates' "
+                 f"({last['candidate_value']:.6g}); its value is the one reported",
                  ) + notes
         order = list(OptimumStatus)
         status = min(status, OptimumStatus.CANDIDATES_NOT_CERTIFIED, key=order.index)
     record["evaluations"] = len(f.evaluations)
     if f.envelopes:
-        record["envelopes"] = f.envelopes  # one envelope run per evaluation
+        record["envelopes"] = f.envelopes  # one envelope run per evaluation (its directory
+        #                                    per position, holding its last run's outputs)
     return OptimumResult(spec, dict(best.values), best, tuple(f.evaluations), tolerance,
                          tuple(structure_changes(compared, spec)), status, notes,
                          record, families, curve)
