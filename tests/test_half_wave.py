@@ -110,15 +110,30 @@ def test_branches_with_and_without_the_split_agree(both_ways):
     """Both default families: the same points (omega_s and amplitude within 1e-9 relative),
     the same located bifurcations and stability flags, the same statuses."""
     _, split, whole = both_ways
+    _assert_same_branches(split, whole, located_within_brackets=False)
+
+
+def _assert_same_branches(split: dict, whole: dict, located_within_brackets: bool) -> None:
+    """The same families, statuses, point counts, events and stability flags; omega_s and
+    amplitude within 1e-9 relative, or at a located point (one with a bracket) with
+    ``located_within_brackets`` within the wider of the two brackets (1e-9 at least) and
+    5e-8 in amplitude (measured: 1.1e-8 at the 8-mode wake family's torus point, the two
+    ends of its bracket, 1.6e-9 of omega_s apart)."""
     assert sorted(split) == sorted(whole)
     for family, b in split.items():
         w = whole[family]
         assert b.status == w.status and len(b.points) == len(w.points)
         for p, q in zip(b.points, w.points, strict=True):
             assert p.bifurcation == q.bifurcation and p.special == q.special
-            assert abs(p.omega_s - q.omega_s) <= 1e-9 * abs(q.omega_s)
             amp = q.observables.amplitude
-            assert abs(p.observables.amplitude - amp) <= 1e-9 * max(amp, 1e-12)
+            brackets = [x for x in (p.omega_s_bracket, q.omega_s_bracket) if x is not None]
+            if located_within_brackets and brackets:
+                width = max(abs(x[1] - x[0]) for x in brackets)
+                assert abs(p.omega_s - q.omega_s) <= max(width, 1e-9 * abs(q.omega_s))
+                assert abs(p.observables.amplitude - amp) <= 5e-8 * max(amp, 1e-12)
+            else:
+                assert abs(p.omega_s - q.omega_s) <= 1e-9 * abs(q.omega_s)
+                assert abs(p.observables.amplitude - amp) <= 1e-9 * max(amp, 1e-12)
             if p.floquet is not None and not p.bifurcation:
                 assert p.floquet.stable == q.floquet.stable
 
@@ -300,26 +315,8 @@ def test_structured_branches_with_and_without_the_split_agree(structured_orbits)
     _, _, split, params = structured_orbits
     whole = compute_families(Case(params, RANGE, settings=SolverSettings(
         linear_solver="structured", half_wave=False)))
-    a, b = {x.family: x for x in split}, {x.family: x for x in whole}
-    assert sorted(a) == sorted(b)
-    for family, s in a.items():
-        w = b[family]
-        assert s.status == w.status and len(s.points) == len(w.points)
-        for p, q in zip(s.points, w.points, strict=True):
-            assert p.bifurcation == q.bifurcation and p.special == q.special
-            amp = q.observables.amplitude
-            brackets = [b for b in (p.omega_s_bracket, q.omega_s_bracket) if b is not None]
-            if not brackets:
-                assert abs(p.omega_s - q.omega_s) <= 1e-9 * abs(q.omega_s)
-                assert abs(p.observables.amplitude - amp) <= 1e-9 * max(amp, 1e-12)
-            else:  # located: within the brackets of its location
-                width = max(abs(b[1] - b[0]) for b in brackets)
-                assert abs(p.omega_s - q.omega_s) <= max(width, 1e-9 * abs(q.omega_s))
-                # (measured: 1.1e-8 at the wake family's torus point, the two ends of its
-                # bracket, 1.6e-9 of omega_s apart)
-                assert abs(p.observables.amplitude - amp) <= 5e-8 * max(amp, 1e-12)
-            if p.floquet is not None and not p.bifurcation:
-                assert p.floquet.stable == q.floquet.stable
+    _assert_same_branches({x.family: x for x in split}, {x.family: x for x in whole},
+                          located_within_brackets=True)
 
 
 def _split_models():
