@@ -104,10 +104,14 @@ def test_methods_with_self_damping_are_the_chosen_ones():
 @functools.cache
 def _families(N: int):
     """The lock-in family (fold, torus, fold) and the wake family near the lock-in Hopf
-    point with the self-damping term, traced by both solvers (H = 6 to keep it fast)."""
+    point with the self-damping term, traced by both solvers (H = 6 to keep it fast). The
+    events are located to bifurcation_tol = 1e-9: a located point is one end of its final
+    bracket, and at the default 1e-6 the wake family's torus point came out at opposite ends
+    for the two solvers (5.7e-9 of omega_s, 3.8e-8 in amplitude apart; 1.6e-9 in amplitude
+    at 1e-8, 3.2e-11 at 1e-9), which the comparisons at 1e-9 below cannot resolve."""
     params = ModelParams.from_dict({"beam_modes": N, "self_damping": TERM})
-    return {name: compute_families(Case(params, (419.0, 423.0),
-                                        SolverSettings(linear_solver=name, harmonics=6)))
+    return {name: compute_families(Case(params, (419.0, 423.0), SolverSettings(
+        linear_solver=name, harmonics=6, bifurcation_tol=1e-9)))
             for name in ("dense", "structured")}
 
 
