@@ -126,8 +126,39 @@ def test_branch_in_the_key_matches_fresh_runs_of_the_parsers_model(key):
     assert_orbits_match(found, reference)
 
 
+def two_mass_data(cont: dict, second_x_s: float = DAMPER["x_s"]) -> dict:
+    """study_data with a second damper mass (another M_d, K, C_d) at ``second_x_s``: one
+    damper of two modal masses where both lie at one position."""
+    data = study_data(cont)
+    data["conductor"]["dampers"].append({**DAMPER, "x_s": second_x_s, "M_d": 3.1, "K": 1.0e5,
+                                         "C_d": 6.0})
+    return data
+
+
+def test_the_whole_damper_position_moves_every_mass():
+    """conductor.dampers.x_s: every damper mass to the one position (the parser's model of a
+    study with both masses there, bit for bit), the lens inverts, and its complex step is
+    1/L on every xi_s."""
+    value = 1.02 * DAMPER["x_s"]
+    study = parse_study(two_mass_data({"conductor.dampers.x_s": [value / 1.04, value * 1.01],
+                                       "omega_s": WS}))
+    case = study.case()
+    assert case.lens.model_keys == ("dampers.1.xi_s", "dampers.2.xi_s")
+    data = two_mass_data({"omega_s": [360, 380]}, second_x_s=value)
+    data["conductor"]["dampers"][0]["x_s"] = value
+    direct = parse_study(data).base_params
+    assert case.params_at(value) == direct
+    assert case.lens.value_of(direct) == pytest.approx(value, rel=1e-14)
+    h = 1e-20
+    step = case.lens.groups(value + 1j * h)
+    assert all(v.imag / h == pytest.approx(1.0 / L, rel=1e-14) for v in step.values())
+
+
 WIND_MAP = {"wind_speed": [0.229, 0.2548]}
 BAD = {
+    "whole damper at two positions": (
+        two_mass_data({"conductor.dampers.x_s": [3.0, 4.0], "omega_s": WS}, second_x_s=5.0),
+        "sweep", "continuation.conductor.dampers.x_s", "lie at x_s = 3.5, 5 m"),
     "strouhal": (study_data({"wind.strouhal": [0.18, 0.2], "omega_s": WS}), "sweep",
                  "continuation.wind.strouhal", "wind.air_density"),
     "no such field": (study_data({"conductor.dampers.1.Q": [1, 2], "omega_s": WS}), "sweep",

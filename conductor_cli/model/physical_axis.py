@@ -5,6 +5,9 @@ continue, map or optimise in its own units, mapped to the nondimensional groups 
 conversion of the study parser (model/physical.py, docs/engineering.md sections 2 and 3b):
 
     conductor.dampers.P.x_s  [m]       xi_s(P)    = x_s / L
+    conductor.dampers.x_s    [m]       xi_s(P)    = x_s / L for every damper P: the position
+                                       of a damper modelled by several modal masses at one
+                                       point (the study's dampers must share one x_s)
     conductor.dampers.P.M_c  [kg]      alpha_1(P) = M_c / (m L)
     conductor.dampers.P.M_d  [kg]      alpha_2(P) = M_d / (m L)
     conductor.dampers.P.K    [N/m]     k(P)       = K L**3 / EI
@@ -55,9 +58,11 @@ GLOBAL_QUANTITIES = {"conductor.T": ("N", "s", 0.0, False),
                      "wind.F": ("1/m", "F", None, False),
                      "wind.air_density": ("kg/m^3", "f_L", 0.0, False),
                      "wind.speed": ("m/s", "f_L", 0.0, False)}
+#: the position of every damper mass at once (one damper of several modal masses)
+ALL_DAMPERS_X_S = "conductor.dampers.x_s"
 #: the physical keys (P a 1-based damper index)
-PHYSICAL_AXIS_KEYS = tuple(f"conductor.dampers.P.{q}" for q in DAMPER_QUANTITIES) + tuple(
-    GLOBAL_QUANTITIES)
+PHYSICAL_AXIS_KEYS = tuple(f"conductor.dampers.P.{q}" for q in DAMPER_QUANTITIES) + (
+    ALL_DAMPERS_X_S,) + tuple(GLOBAL_QUANTITIES)
 _DAMPER_KEY = re.compile(r"conductor\.dampers\.([1-9][0-9]*)\.(x_s|M_c|M_d|K|K3|C_d)")
 _DAMPER_GROUP = {"x_s": "xi_s", "M_c": "alpha_1", "M_d": "alpha_2", "K": "k", "K3": "gamma",
                  "C_d": "c_d"}
@@ -124,6 +129,9 @@ class PhysicalLens:
             if int(m.group(1)) > self.n_dampers:
                 refuse(f"damper {m.group(1)} does not exist (the study has "
                        f"{self.n_dampers}); physical keys: {allowed}")
+        elif self.key == ALL_DAMPERS_X_S:
+            if self.n_dampers < 1:
+                refuse("moves the study's dampers, and it has none")
         elif self.key not in GLOBAL_QUANTITIES:
             refuse(f"not a physical continuation key; physical keys: {allowed}")
         elif self.key == "conductor.tension_rts" and self.rts is None:
@@ -154,7 +162,7 @@ class PhysicalLens:
 
     @property
     def unit(self) -> str:
-        if self.damper is not None:
+        if self.damper is not None or self.key == ALL_DAMPERS_X_S:
             return DAMPER_QUANTITIES[self.quantity][0]
         return GLOBAL_QUANTITIES[self.key][0]
 
@@ -167,6 +175,8 @@ class PhysicalLens:
         """The model keys the physical key sets."""
         if self.damper is not None:
             return (f"dampers.{self.damper}.{_DAMPER_GROUP[self.quantity]}",)
+        if self.key == ALL_DAMPERS_X_S:
+            return tuple(f"dampers.{p}.xi_s" for p in range(1, self.n_dampers + 1))
         if self.key in ("conductor.T", "conductor.tension_rts"):
             return ("s", "lambda")
         return (GLOBAL_QUANTITIES[self.key][1],)
@@ -181,6 +191,9 @@ class PhysicalLens:
         if self.damper is not None:
             return {self.model_keys[0]: ph.damper_group(self.quantity, value, self.L, self.m,
                                                         self.EI, self.r)}
+        if self.key == ALL_DAMPERS_X_S:
+            xi_s = ph.damper_group("x_s", value, self.L, self.m, self.EI, self.r)
+            return dict.fromkeys(self.model_keys, xi_s)
         if self.key in ("conductor.T", "conductor.tension_rts"):
             return tension_groups(self.tension(value), self.L, self.EI, self.EA)
         if self.key == "conductor.mu":
@@ -210,7 +223,7 @@ class PhysicalLens:
         """ParameterError unless ``value`` is a valid value of the key (the bounds of the
         study parser, model/physical.py)."""
         value = float(value)
-        if self.damper is not None:
+        if self.damper is not None or self.key == ALL_DAMPERS_X_S:
             _, low, closed = DAMPER_QUANTITIES[self.quantity]
         else:
             _, _, low, closed = GLOBAL_QUANTITIES[self.key]
@@ -235,8 +248,17 @@ class PhysicalLens:
 
     def params_at(self, base, value: float):
         """``base`` with the groups of ``value`` (validated as the study parser validates
-        the block, then the groups' own bounds), else ParameterError naming the key."""
+        the block, then the groups' own bounds), else ParameterError naming the key. The
+        key moving every damper refuses a ``base`` whose dampers lie at different positions
+        (it would merge them)."""
         self.check_value(value)
+        if self.key == ALL_DAMPERS_X_S:
+            at = sorted({float(base.value(k)) * self.L for k in self.model_keys})
+            if at[-1] - at[0] > 1e-12 * self.L:
+                raise ParameterError(self.key, "moves every damper mass to one position, but "
+                                     "the study's dampers lie at x_s = "
+                                     + ", ".join(f"{x:g}" for x in at) + " m: move one with "
+                                     "conductor.dampers.P.x_s", value=value)
         try:
             return base.with_values(self.groups(float(value)))
         except ParameterError as err:
