@@ -361,6 +361,12 @@ def symmetric_part(hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
     return out
 
 
+def symmetric_start(hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
+    """The start of a Newton iteration in the symmetric subspace (module docs): the
+    symmetric part of a half-wave symmetric z (:func:`symmetric_part`), else z itself."""
+    return symmetric_part(hb, z) if is_half_wave_symmetric(hb, z) else z
+
+
 def half_wave_jacobian(hb: HarmonicBalance, z: np.ndarray, omega_s: float
                        ) -> tuple[np.ndarray, HalfWaveJacobian]:
     """(F, dF/d[z, omega_s] as parity blocks) at a half-wave symmetric z (module docs): the
@@ -464,4 +470,4 @@ __all__ = ["SYMMETRY_TOL", "HalfWaveFactors", "HalfWaveJacobian", "ParityBalance
            "dense_positions",
            "half_period_monodromy", "half_wave_jacobian", "is_half_wave_symmetric",
            "parity_balance", "parity_columns", "splits", "structured_half_wave_jacobian",
-           "symmetric_part"]
+           "symmetric_part", "symmetric_start"]

@@ -93,8 +93,8 @@ class StructuredFactors:
         return solve_structured(self, rhs)
 
     def solve_symmetric(self, rhs: np.ndarray) -> np.ndarray | None:
-        """:meth:`solve` (the structured solver does not split by the half-wave symmetry;
-        the interface of :class:`conductor_cli.engine.half_wave.HalfWaveFactors`)."""
+        """:meth:`solve` (a whole structured system, not split by the half-wave symmetry: the
+        interface of :class:`conductor_cli.engine.half_wave.HalfWaveFactors`)."""
         return solve_structured(self, rhs)
 
 
@@ -245,10 +245,8 @@ class StructuredSchur:
         return factor_structured(M) if isinstance(M, StructuredJacobian) else M.factor()
 
     def symmetric_start(self, hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
-        """The start of a Newton iteration: with ``half_wave`` a half-wave symmetric z with
-        its even coefficients set to zero (as ``DenseLU.symmetric_start``), else z."""
-        if self.half_wave:
-            from conductor_cli.engine.half_wave import is_half_wave_symmetric, symmetric_part
-            if is_half_wave_symmetric(hb, z):
-                return symmetric_part(hb, z)
-        return z
+        """The start of a Newton iteration (half_wave.symmetric_start with ``half_wave``)."""
+        if not self.half_wave:
+            return z
+        from conductor_cli.engine.half_wave import symmetric_start
+        return symmetric_start(hb, z)

@@ -40,7 +40,7 @@ from conductor_cli.engine.half_wave import (
     half_wave_jacobian,
     is_half_wave_symmetric,
     splits,
-    symmetric_part,
+    symmetric_start,
 )
 from conductor_cli.engine.harmonic_balance import (
     HarmonicBalance,
@@ -197,12 +197,8 @@ class DenseLU:
         return None if f is None else LUFactors(f[0], f[1], float(f[2]))
 
     def symmetric_start(self, hb: HarmonicBalance, z: np.ndarray) -> np.ndarray:
-        """The start of a Newton iteration: with ``half_wave`` a half-wave symmetric z with
-        its even coefficients set to zero (half_wave.symmetric_part: the iteration then stays
-        in the symmetric subspace, solved by the odd block alone), else z."""
-        if self.half_wave and is_half_wave_symmetric(hb, z):
-            return symmetric_part(hb, z)
-        return z
+        """The start of a Newton iteration (half_wave.symmetric_start with ``half_wave``)."""
+        return symmetric_start(hb, z) if self.half_wave else z
 
 
 def linear_solver_for(setting: str, hb: HarmonicBalance,
@@ -333,11 +329,6 @@ class PeriodicOrbitProblem:
         if self.axis is not None:
             return self.axis.jacobian(z, omega_s)
         return self.linear_solver.jacobian(self.hb, z, omega_s)
-
-    def solve(self, M, rhs: np.ndarray) -> np.ndarray | None:
-        """x with M x = rhs through :attr:`linear_solver`; None when M is singular."""
-        factors = self.linear_solver.factor(M)
-        return None if factors is None else factors.solve(rhs)
 
     def wnorm(self, v: np.ndarray) -> float:
         return float(np.linalg.norm(self.weights * v))

@@ -461,14 +461,12 @@ def optimise(study: Study, progress: Callable[[Evaluation], None] | None = None,
         raise ValueError("an envelope objective needs a work_dir for its envelopes")
     f = _Objective(study, spec, progress, {"work_dir": work_dir, "jobs": jobs})
     n = spec.scan or (9 if len(spec.keys) == 1 else 5)
-    whole = None
     if OBJECTIVES[spec.objective].envelope == "max_microstrain_pp":
         record, best, whole, certified = _candidate_search(f, spec, n)
+    else:
+        record, best, whole, certified = _search(f, spec, n), None, None, False
     if whole is None:
-        if OBJECTIVES[spec.objective].envelope != "max_microstrain_pp":
-            record = _search(f, spec, n)
         best = min(f.evaluations, key=lambda e: e.result.value)
-        compared = f.evaluations
     elif certified:
         # the optimum carries the whole envelope's completeness; its tolerance runs on the
         # candidates (lower bounds of the whole band's, module docs)
@@ -480,8 +478,9 @@ def optimise(study: Study, progress: Callable[[Evaluation], None] | None = None,
         f.modes = None
     families = f.best[1]
     tolerance = _tolerance(f, best, spec)
-    if whole is not None:  # the evaluations on the same modes as the optimum's are compared
-        compared = [e for key, e in f.cache.items() if key[1] == f.modes]
+    # the evaluations on the optimum's modes (all of them without candidate modes; the
+    # cache holds them in the order they were made)
+    compared = [e for key, e in f.cache.items() if key[1] == f.modes]
     curve = peak_curve_check(f, best, families) if peak_curve else None
     status, notes = _status(best, tolerance, spec, curve)
     if whole is not None and not certified:
