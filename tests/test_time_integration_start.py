@@ -70,3 +70,76 @@ def test_loose_settling_gives_the_orbit_of_the_strict_stages(monkeypatch):
     assert abs(loose.observables.omega - omega) <= 1e-8 * omega
     assert np.allclose(np.sort(np.abs(loose.floquet.multipliers)),
                        np.sort(np.abs(strict.floquet.multipliers)), rtol=1e-6, atol=1e-8)
+
+
+def test_loose_settling_continues_to_the_next_tolerance(monkeypatch):
+    """When the correction at the first loose tolerance fails, the same integration goes on
+    (from its final state, in the first stage's remaining time) to the next tolerance and
+    corrects again; the orbit is the strict stages' (amplitude, frequency to 1e-8)."""
+    from conductor_cli.engine import families, time_integration
+    from conductor_cli.engine.problem import PeriodicOrbitProblem
+    from conductor_cli.engine.settings import SolverSettings
+    from conductor_cli.model.equations import ConductorModel
+    from conductor_cli.model.params import ModelParams
+
+    problem = PeriodicOrbitProblem(ConductorModel(ModelParams()), SolverSettings())
+    calls, corrections = [], []
+    simulate, correct = time_integration.simulate_to_steady_state, families._corrected_period
+
+    def recorded(*args, **kw):
+        steady = simulate(*args, **kw)
+        calls.append((kw.get("x0"), kw["max_time"], kw["tol"], steady))
+        return steady
+
+    def first_fails(*args):
+        corrections.append(args[1])
+        return None if len(corrections) == 1 else correct(*args)
+
+    monkeypatch.setattr(time_integration, "simulate_to_steady_state", recorded)
+    monkeypatch.setattr(families, "_corrected_period", first_fails)
+    point, info = families.orbit_from_time_integration(problem, 310.0)
+    loose = [s for s in info["stages"] if s.get("loose")]
+    assert [s["tol"] for s in loose] == list(families.LOOSE_SETTLE["tols"][:2])
+    assert not loose[0]["corrected"] and loose[1]["corrected"] and loose[1]["stable"]
+    assert len(info["stages"]) == 2  # no strict stage ran
+    (x0_a, max_a, _, first), (x0_b, max_b, _, second) = calls
+    assert x0_a is None and max_a == families.TIME_INTEGRATION_STAGES[0]
+    assert x0_b is first.final_state  # continued, not restarted
+    assert max_b == families.TIME_INTEGRATION_STAGES[0] - first.t_final
+    assert second.converged and second.amplitude_error < families.LOOSE_SETTLE["tols"][1]
+    monkeypatch.setattr(families, "_corrected_period", correct)
+    monkeypatch.setattr(families, "_loose_settled_orbit", lambda *a, **k: None)
+    strict, _ = families.orbit_from_time_integration(problem, 310.0)
+    for name in ("amplitude", "omega"):
+        ref = getattr(strict.observables, name)
+        assert abs(getattr(point.observables, name) - ref) <= 1e-8 * ref
+
+
+def test_rhs_function_is_rhs_bit_for_bit():
+    """ConductorModel.rhs_function (time integration's right-hand side) equals rhs exactly
+    on random states: two dampers with a cubic spring, the self-damping term, residual
+    modes and wind-speed scaling of the lift; complex parameters fall back to rhs."""
+    import dataclasses
+
+    import numpy as np
+
+    from conductor_cli.model.equations import ConductorModel
+    from conductor_cli.model.params import Damper, ModelParams
+    from conductor_cli.model.self_damping_term import SelfDampingTerm
+
+    base = ModelParams()
+    two = dataclasses.replace(base, dampers=(Damper(xi_s=0.03, gamma=2.0e3), Damper(xi_s=0.91)),
+                              beam_modes=4, lock_in_mode=2)
+    models = [base, two,
+              two.with_values(self_damping=SelfDampingTerm(1e-3, 2.44, 5.63)),
+              two.with_values(residual_modes=True, lift_reference_omega_s=300.0)]
+    rng = np.random.default_rng(3)
+    for params in models:
+        model = ConductorModel(params)
+        f = model.rhs_function(317.0)
+        for _ in range(50):
+            x = rng.standard_normal(model.n_states) * 10.0 ** rng.uniform(-4, 1)
+            assert np.array_equal(f(x), model.rhs(x, 317.0))
+    h = 1e-20j  # a complex-step omega_s: rhs itself
+    x = rng.standard_normal(model.n_states)
+    assert np.array_equal(model.rhs_function(317.0 + h)(x), model.rhs(x, 317.0 + h))

@@ -24,6 +24,7 @@ from conductor_cli.checks.validation import Check
 from conductor_cli.engine.harmonic_balance import projection_matrix, trig_max_abs
 from conductor_cli.engine.problem import OrbitPoint, PeriodicOrbitProblem
 from conductor_cli.engine.shooting import shoot_periodic_orbit
+from conductor_cli.engine.time_integration import time_rhs
 
 
 def _period_amplitudes(problem: PeriodicOrbitProblem, x0: np.ndarray, period: float,
@@ -34,7 +35,7 @@ def _period_amplitudes(problem: PeriodicOrbitProblem, x0: np.ndarray, period: fl
     H = 4 * problem.hb.harmonics
     ns = 16 * H
     times = t0 + period * np.arange(ns) / ns
-    sol = solve_ivp(lambda _t, x: model.rhs(x, omega_s), (t0, t0 + period), x0,
+    sol = solve_ivp(time_rhs(model, omega_s), (t0, t0 + period), x0,
                     method="DOP853", rtol=1e-12, atol=1e-14, t_eval=times)
     C = sol.y @ projection_matrix(H, ns).T
     amp = trig_max_abs(C[model.lock_in_index], H)
@@ -80,7 +81,7 @@ def time_integration_check(problem: PeriodicOrbitProblem, point: OrbitPoint,
     signs = np.where(np.arange(x0.size) % 2 == 0, 1.0, -1.0)
     x0 = x0 + perturbation * signs * scale
     t_end = (periods - 1) * T
-    sol = solve_ivp(lambda _t, x: model.rhs(x, point.omega_s), (0.0, t_end), x0,
+    sol = solve_ivp(time_rhs(model, point.omega_s), (0.0, t_end), x0,
                     method="DOP853", rtol=1e-11, atol=1e-13)
     got = _period_amplitudes(problem, sol.y[:, -1], T, point.omega_s, t0=t_end)
     want = _orbit_amplitudes(point)

@@ -140,7 +140,9 @@ def _steady_period(model: ConductorModel, x0: np.ndarray, omega_s: float,
     upward zero crossing of w_j (DOP853, rtol 1e-12)."""
     from scipy.integrate import solve_ivp
 
-    sol = solve_ivp(lambda _t, x: model.rhs(x, omega_s), (0.0, float(t[-1])), x0,
+    from conductor_cli.engine.time_integration import time_rhs
+
+    sol = solve_ivp(time_rhs(model, omega_s), (0.0, float(t[-1])), x0,
                     method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
     j, jd = model.lock_in_index, model.d + model.lock_in_index
     return sol.y[j], sol.y[jd]
@@ -328,8 +330,10 @@ def cross_check_point(case: Case, omega_s: float) -> pd.DataFrame:
         if shot.converged:
             from scipy.integrate import solve_ivp
 
+            from conductor_cli.engine.time_integration import time_rhs
+
             t = np.linspace(0.0, shot.period, 4001)
-            sol = solve_ivp(lambda _t, x: model.rhs(x, omega_s), (0.0, shot.period),
+            sol = solve_ivp(time_rhs(model, omega_s), (0.0, shot.period),
                             shot.x0, method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t)
             amp = float(np.max(np.abs(sol.y[model.lock_in_index])))
             row.update({

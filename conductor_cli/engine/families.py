@@ -78,9 +78,10 @@ from conductor_cli.model.params import ModelParams
 
 SEARCH_WINDOW_FACTOR = 2.0
 TIME_INTEGRATION_STAGES = (20.0, 200.0)  # cumulative integration time limits of a start
-#: the first, loose settling of a time-integration start: the harmonic-balance correction of
-#: its last period is accepted when it is a stable orbit (else the strict stages run)
-LOOSE_SETTLE = {"tol": 1e-2, "rtol": 1e-7, "atol": 1e-10}
+#: the first, loose settling of a time-integration start, one integration continued through
+#: the remaining-change tolerances "tols" in turn: the harmonic-balance correction of its last
+#: period at each is accepted when it is a stable orbit (else the strict stages run)
+LOOSE_SETTLE = {"tols": (1e-2, 1e-3, 1e-4), "rtol": 1e-7, "atol": 1e-10}
 MIN_RETRY_AMPLITUDE = 1e-3
 BEAM_PART_MIN = 1e-3  # beam share of an eigenvector's displacement below which it is a damper's
 
@@ -502,30 +503,43 @@ def orbit_from_time_integration(
 def _loose_settled_orbit(problem: PeriodicOrbitProblem, params: ModelParams, omega_s: float,
                          info: dict[str, Any]):
     """The stable orbit at omega_s from a loosely settled integration (issue 14 speed):
-    integrate from the default small perturbation until the remaining relative change of
-    amplitude and period is below LOOSE_SETTLE["tol"] (rtol LOOSE_SETTLE["rtol"]) within the
-    first stage's time, then correct the last period by harmonic balance (Newton to the
+    integrate from the default small perturbation (rtol LOOSE_SETTLE["rtol"]) until the
+    remaining relative change of amplitude and period is below the first of
+    LOOSE_SETTLE["tols"], then correct the last period by harmonic balance (Newton to the
     solver's tolerance, so the orbit is the harmonic-balance solution, not the integrated
     transient). Accepted only when the correction converges to a stable orbit (Floquet);
-    otherwise None and the strict stages run from the start as before. The attempt is
-    recorded in info["stages"] with ``loose`` true."""
+    otherwise the same integration continues from where it stopped to the next tolerance
+    and corrects again, all within the first stage's time. None when no tolerance gives a
+    stable orbit: the strict stages then run from the start as before. Each attempt is
+    recorded in info["stages"] with ``loose`` true.
+
+    A slowly growing transient can pass the remaining-change test long before it settles
+    (the test extrapolates the last cycles' changes geometrically): mode 112 of the Aster
+    570 band at x_s = 0.5 m passed 1e-2 after 818 cycles at 65 % of its final amplitude,
+    where the correction failed; 1477 cycles further (1e-3) it converged to the stable
+    orbit, which the strict stage found after 6716 cycles from the start (docs/performance.md
+    Sec. 8o)."""
     from conductor_cli.engine.time_integration import simulate_to_steady_state
 
-    steady = simulate_to_steady_state(params, omega_s, rtol=LOOSE_SETTLE["rtol"],
-                                      atol=LOOSE_SETTLE["atol"],
-                                      max_time=TIME_INTEGRATION_STAGES[0],
-                                      tol=LOOSE_SETTLE["tol"], keep_periods=1,
-                                      samples_per_period=problem.hb.n_samples)
-    point = _corrected_period(problem, steady, omega_s) if steady.converged else None
-    stable = point is not None and point.floquet is not None and bool(point.floquet.stable)
-    info["stages"].append({"max_time": float(TIME_INTEGRATION_STAGES[0]), "loose": True,
-                           "tol": LOOSE_SETTLE["tol"], "status": steady.status,
-                           "reason": steady.reason, "corrected": point is not None,
-                           "stable": stable})
-    if not stable:
-        return None
-    info.update(status=steady.status, reason=steady.reason, corrected=True)
-    return point
+    x0, t_done = None, 0.0
+    for tol in LOOSE_SETTLE["tols"]:
+        steady = simulate_to_steady_state(params, omega_s, x0=x0, rtol=LOOSE_SETTLE["rtol"],
+                                          atol=LOOSE_SETTLE["atol"],
+                                          max_time=TIME_INTEGRATION_STAGES[0] - t_done,
+                                          tol=tol, keep_periods=1,
+                                          samples_per_period=problem.hb.n_samples)
+        point = _corrected_period(problem, steady, omega_s) if steady.converged else None
+        stable = point is not None and point.floquet is not None and bool(point.floquet.stable)
+        info["stages"].append({"max_time": float(TIME_INTEGRATION_STAGES[0]), "loose": True,
+                               "tol": tol, "status": steady.status, "reason": steady.reason,
+                               "corrected": point is not None, "stable": stable})
+        if stable:
+            info.update(status=steady.status, reason=steady.reason, corrected=True)
+            return point
+        if not steady.converged:  # the time is up, or the integration failed
+            return None
+        x0, t_done = steady.final_state, t_done + steady.t_final
+    return None
 
 
 def _corrected_period(problem: PeriodicOrbitProblem, steady, omega_s: float):
@@ -533,11 +547,13 @@ def _corrected_period(problem: PeriodicOrbitProblem, steady, omega_s: float):
     balance at fixed omega_s; None when there is no period or the correction fails."""
     from scipy.integrate import solve_ivp
 
+    from conductor_cli.engine.time_integration import time_rhs
+
     if not np.isfinite(steady.period):
         return None
     hb, model, period = problem.hb, problem.model, steady.period
     times = period * np.arange(hb.n_samples) / hb.n_samples
-    sol = solve_ivp(lambda _t, x: model.rhs(x, omega_s), (0.0, period), steady.final_state,
+    sol = solve_ivp(time_rhs(model, omega_s), (0.0, period), steady.final_state,
                     method="DOP853", rtol=1e-11, atol=1e-13, t_eval=times)
     C = hb.fix_phase(hb.coefficients_from_samples(sol.y))
     z, ok, _ = problem.correct_fixed(hb.join(C, 2.0 * np.pi / period), omega_s)

@@ -73,6 +73,13 @@ def _check_common(params: ModelParams, omega_s: float, x0) -> np.ndarray:
     return x0
 
 
+def time_rhs(model: ConductorModel, omega_s: float):
+    """(t, x) -> f(x; omega_s) for solve_ivp: :meth:`ConductorModel.rhs_function`, the
+    right-hand side bit for bit with its constants evaluated once."""
+    f = model.rhs_function(omega_s)
+    return lambda _t, x: f(x)
+
+
 def _ivp_kwargs(model: ConductorModel, omega_s: float, method: str) -> dict:
     kw: dict = {"method": method}
     if method in IMPLICIT_METHODS:
@@ -117,7 +124,7 @@ def simulate(
         n_out = int(math.ceil(t_end / dt)) + 1
         t_eval = np.linspace(0.0, t_end, n_out)
     sol = solve_ivp(
-        lambda t, x: model.rhs(x, omega_s),
+        time_rhs(model, omega_s),
         (0.0, float(t_end)),
         x0,
         t_eval=t_eval,
@@ -319,7 +326,7 @@ def simulate_to_steady_state(
     nfev = 0
     while t0 < max_time and status == "max_time":
         t1 = min(t0 + chunk_periods * nominal, max_time)
-        sol = solve_ivp(lambda t, y: model.rhs(y, omega_s), (t0, t1), x, rtol=rtol, atol=atol,
+        sol = solve_ivp(time_rhs(model, omega_s), (t0, t1), x, rtol=rtol, atol=atol,
                         dense_output=True, **ivp_kw)
         nfev += int(sol.nfev)
         if not sol.success:
@@ -358,7 +365,7 @@ def _steady_result(model, params, omega_s, cyc: _CycleTracker, status, reason, e
         t_final = cyc.crossings[-1]
         t_mesh, final_state = cyc.crossing_states[-1]
         if t_final > t_mesh:
-            fsol = solve_ivp(lambda t, y: model.rhs(y, omega_s), (t_mesh, t_final),
+            fsol = solve_ivp(time_rhs(model, omega_s), (t_mesh, t_final),
                              final_state, rtol=rtol, atol=atol, **ivp_kw)
             final_state = fsol.y[:, -1]
     else:
@@ -368,7 +375,7 @@ def _steady_result(model, params, omega_s, cyc: _CycleTracker, status, reason, e
     trajectory = None
     if status != "integration_failed" and math.isfinite(period) and keep_periods > 0:
         tt = np.linspace(0.0, keep_periods * period, keep_periods * samples_per_period + 1)
-        tsol = solve_ivp(lambda t, y: model.rhs(y, omega_s), (0.0, tt[-1]), final_state,
+        tsol = solve_ivp(time_rhs(model, omega_s), (0.0, tt[-1]), final_state,
                          t_eval=tt, rtol=rtol, atol=atol, **ivp_kw)
         if tsol.success:
             trajectory = trajectory_frame(params, tsol.t, tsol.y)
@@ -384,6 +391,7 @@ def _steady_result(model, params, omega_s, cyc: _CycleTracker, status, reason, e
 
 
 __all__ = [
+    "time_rhs",
     "STEADY_STATUSES",
     "SteadyState",
     "default_initial_state",

@@ -157,6 +157,50 @@ class ConductorModel:
         )
         return out
 
+    def rhs_function(self, omega_s: float):
+        """x -> f(x; omega_s) for one real state x of shape (2d,): the operations of
+        :meth:`rhs` in the same order on the same numbers (so the same result bit for bit),
+        with everything that does not depend on x evaluated once. For time integration,
+        where millions of calls on a state of a few modes spend most of their time in the
+        per-call overhead of :meth:`rhs` (its shape and dtype handling; 75 us a call at 12
+        states, measured in docs/performance.md Sec. 8o). Complex parameters or omega_s get
+        :meth:`rhs` itself."""
+        if self.dtype is complex or np.iscomplexobj(omega_s):
+            return lambda x: self.rhs(x, omega_s)
+        p = self.params
+        N, n, d, j = self.N, self.n, self.d, self.j
+        iq, iqd, ivd = self.iq, self.iqd, self.ivd
+        S, ST2 = self.S, 2.0 * self.S.T  # (2.0 S^T) fd == 2.0 (S^T fd): a power of two
+        k, gamma, c_d, alpha_2 = self.k, self.gamma, self.c_d, self.alpha_2
+        ks, stiffness, Minv = self.modal_wavenumber_sq, self.modal_stiffness, self.inv_mass_ww
+        f_L = self.lift(omega_s)[0]
+        lambda_4 = 0.25 * p.lambda_
+        damping = 2.0 * p.mu + f_L * 2.0 * p.alpha / omega_s
+        term = self.self_damping
+        if term is not None:  # SelfDampingTerm.damping with its constants evaluated once
+            om2 = self.modal_omega**2
+            coefficient = term.coefficient * self.modal_omega ** (term.exponent_f - 2.0)
+            exponent = 0.5 * (term.exponent_y - 2.0)
+        ws_G, C_L0_sq, ws_sq, ws_F = omega_s * p.G, p.C_L0**2, omega_s**2, omega_s * p.F
+
+        def f(x: np.ndarray) -> np.ndarray:
+            w, v, q = x[:N], x[N:N + n], x[iq]
+            wd, vd, qd = x[d:d + N], x[d + N:d + N + n], x[iqd]
+            r = S @ w - v
+            fd = c_d * (S @ wd - vd) + k * r + gamma * r**3
+            force = (stiffness + lambda_4 * (ks @ w**2) * ks) * w + damping * wd + ST2 @ fd
+            if term is not None:
+                force = force + coefficient * (w**2 + wd**2 / om2) ** exponent * wd
+            force[j] -= f_L * q
+            out = np.empty(2 * d)
+            out[:d] = x[d:]
+            out[d:d + N] = -(Minv @ force)
+            out[ivd] = fd / alpha_2
+            out[iqd] = ws_G * (C_L0_sq - 3.0 * q**2) * qd - ws_sq * q + ws_F * wd[j]
+            return out
+
+        return f
+
     def jacobian(self, x: np.ndarray, omega_s: float) -> np.ndarray:
         """df/dx: shape (2d, 2d) for x of shape (2d,), or (m, 2d, 2d) for x of shape (2d, m).
 
