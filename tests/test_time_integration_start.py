@@ -115,10 +115,11 @@ def test_loose_settling_continues_to_the_next_tolerance(monkeypatch):
         assert abs(getattr(point.observables, name) - ref) <= 1e-8 * ref
 
 
-def test_rhs_function_is_rhs_bit_for_bit():
-    """ConductorModel.rhs_function (time integration's right-hand side) equals rhs exactly
-    on random states: two dampers with a cubic spring, the self-damping term, residual
-    modes and wind-speed scaling of the lift; complex parameters fall back to rhs."""
+def test_rhs_function_is_rhs():
+    """ConductorModel.rhs_function (time integration's right-hand side, linear part as one
+    matrix) equals rhs to rounding on random states: two dampers with a cubic spring, the
+    self-damping term (amplitude exponent 2.44, and 2, where it is linear), residual modes
+    and wind-speed scaling of the lift; complex omega_s falls back to rhs itself."""
     import dataclasses
 
     import numpy as np
@@ -132,6 +133,7 @@ def test_rhs_function_is_rhs_bit_for_bit():
                               beam_modes=4, lock_in_mode=2)
     models = [base, two,
               two.with_values(self_damping=SelfDampingTerm(1e-3, 2.44, 5.63)),
+              two.with_values(self_damping=SelfDampingTerm(1e-3, 2.0, 5.63)),
               two.with_values(residual_modes=True, lift_reference_omega_s=300.0)]
     rng = np.random.default_rng(3)
     for params in models:
@@ -139,7 +141,10 @@ def test_rhs_function_is_rhs_bit_for_bit():
         f = model.rhs_function(317.0)
         for _ in range(50):
             x = rng.standard_normal(model.n_states) * 10.0 ** rng.uniform(-4, 1)
-            assert np.array_equal(f(x), model.rhs(x, 317.0))
+            ref = model.rhs(x, 317.0)
+            # rounding of the largest term of each row (the linear terms' sizes)
+            scale = np.abs(model.jacobian(np.zeros_like(x), 317.0)) @ np.abs(x) + np.abs(ref)
+            assert np.all(np.abs(f(x) - ref) <= 1e-13 * scale)
     h = 1e-20j  # a complex-step omega_s: rhs itself
     x = rng.standard_normal(model.n_states)
     assert np.array_equal(model.rhs_function(317.0 + h)(x), model.rhs(x, 317.0 + h))

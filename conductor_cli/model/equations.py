@@ -158,45 +158,48 @@ class ConductorModel:
         return out
 
     def rhs_function(self, omega_s: float):
-        """x -> f(x; omega_s) for one real state x of shape (2d,): the operations of
-        :meth:`rhs` in the same order on the same numbers (so the same result bit for bit),
-        with everything that does not depend on x evaluated once. For time integration,
-        where millions of calls on a state of a few modes spend most of their time in the
-        per-call overhead of :meth:`rhs` (its shape and dtype handling; 75 us a call at 12
-        states, measured in docs/performance.md Sec. 8o). Complex parameters or omega_s get
-        :meth:`rhs` itself."""
+        """x -> f(x; omega_s) for one real state x of shape (2d,), for time integration:
+        f(x) = A x + n(x) with A = df/dx(0; omega_s) (:meth:`trivial_jacobians`, every
+        linear term) and n(x) the nonlinear rest of :meth:`rhs`,
+
+            n_w'(x) = -M^-1 [(lambda/4) (sum_l (l pi)^2 w_l^2) (i pi)^2 w_i
+                             + 2 S^T (gamma r^3) + (b(a) - b(0)) w_i'],
+            n_v'(x) = gamma r^3 / alpha_2,   n_q'(x) = -3 omega_s G q^2 q',
+
+        (b the self-damping term; b(0) = 0 for an amplitude exponent l > 2, and for l = 2
+        the term is linear, all in A). The same function as :meth:`rhs` to rounding (the
+        linear terms summed in another order), in a third of the operations: millions of
+        calls on a state of a few modes spend most of their time in the per-call overhead
+        of small-array operations (docs/performance.md Sec. 8o). Complex parameters or
+        omega_s get :meth:`rhs` itself."""
         if self.dtype is complex or np.iscomplexobj(omega_s):
             return lambda x: self.rhs(x, omega_s)
         p = self.params
-        N, n, d, j = self.N, self.n, self.d, self.j
-        iq, iqd, ivd = self.iq, self.iqd, self.ivd
-        S, ST2 = self.S, 2.0 * self.S.T  # (2.0 S^T) fd == 2.0 (S^T fd): a power of two
-        k, gamma, c_d, alpha_2 = self.k, self.gamma, self.c_d, self.alpha_2
-        ks, stiffness, Minv = self.modal_wavenumber_sq, self.modal_stiffness, self.inv_mass_ww
-        f_L = self.lift(omega_s)[0]
-        lambda_4 = 0.25 * p.lambda_
-        damping = 2.0 * p.mu + f_L * 2.0 * p.alpha / omega_s
+        N, n, d = self.N, self.n, self.d
+        iq, iqd = self.iq, self.iqd
+        A = np.array(self._rest_jacobian(omega_s))
+        S, ST2, alpha_2 = self.S, 2.0 * self.S.T, self.alpha_2
+        gamma = self.gamma if np.any(self.gamma != 0.0) else None
+        ks, Minv, lambda_4 = self.modal_wavenumber_sq, self.inv_mass_ww, 0.25 * p.lambda_
         term = self.self_damping
-        if term is not None:  # SelfDampingTerm.damping with its constants evaluated once
+        exponent = 0.0 if term is None else 0.5 * (term.exponent_y - 2.0)
+        if exponent != 0.0:  # SelfDampingTerm.damping with its constants evaluated once
             om2 = self.modal_omega**2
             coefficient = term.coefficient * self.modal_omega ** (term.exponent_f - 2.0)
-            exponent = 0.5 * (term.exponent_y - 2.0)
-        ws_G, C_L0_sq, ws_sq, ws_F = omega_s * p.G, p.C_L0**2, omega_s**2, omega_s * p.F
+        wake = -3.0 * omega_s * p.G
 
         def f(x: np.ndarray) -> np.ndarray:
-            w, v, q = x[:N], x[N:N + n], x[iq]
-            wd, vd, qd = x[d:d + N], x[d + N:d + N + n], x[iqd]
-            r = S @ w - v
-            fd = c_d * (S @ wd - vd) + k * r + gamma * r**3
-            force = (stiffness + lambda_4 * (ks @ w**2) * ks) * w + damping * wd + ST2 @ fd
-            if term is not None:
-                force = force + coefficient * (w**2 + wd**2 / om2) ** exponent * wd
-            force[j] -= f_L * q
-            out = np.empty(2 * d)
-            out[:d] = x[d:]
-            out[d:d + N] = -(Minv @ force)
-            out[ivd] = fd / alpha_2
-            out[iqd] = ws_G * (C_L0_sq - 3.0 * q**2) * qd - ws_sq * q + ws_F * wd[j]
+            w, wd, q = x[:N], x[d:d + N], x[iq]
+            out = A @ x
+            force = lambda_4 * (ks @ (w * w)) * (ks * w)
+            if exponent != 0.0:
+                force += coefficient * (w * w + wd * wd / om2) ** exponent * wd
+            if gamma is not None:
+                cubic = gamma * (S @ w - x[N:N + n]) ** 3
+                force += ST2 @ cubic
+                out[d + N:d + N + n] += cubic / alpha_2
+            out[d:d + N] -= Minv @ force
+            out[iqd] += wake * q * q * x[iqd]
             return out
 
         return f
