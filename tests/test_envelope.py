@@ -466,6 +466,13 @@ def test_optimise_runs_one_envelope_per_evaluation_at_the_physical_damper_positi
     assert len({s[1] for s in seen}) == len(seen) == len(result.optimiser["envelopes"])
     assert str(result.status) == "ok", result.notes
     assert str(result.best.result.status) == "band_maximum"
+    # the tolerance of a physical position is +-10 mm (issue 14), not 1 % of the range
+    tol = result.tolerance["conductor.dampers.1.x_s"]
+    assert tol["step"] == 0.010
+    for name, sign in (("minus", -1.0), ("plus", 1.0)):
+        assert tol[name]["value"] == pytest.approx(x + sign * 0.010, abs=1e-12)
+        assert tol[name]["change"] == pytest.approx((x + sign * 0.010 - 1.1) ** 2
+                                                    - (x - 1.1) ** 2, abs=1e-9)
 
 
 #: strains per mode of the damper position x (test_optimise_searches_...): mode 2 alone is

@@ -172,3 +172,12 @@ def test_cli_refuses_a_study_without_optimise_block(tmp_path):
     assert result.exit_code == 2
     assert "optimise" in result.output and "s.yaml" in result.output
     assert not (tmp_path / "out").exists()
+
+
+def test_tolerance_step_is_10_mm_for_a_physical_position_else_1_percent():
+    from conductor_cli.study.optimise import tolerance_step
+
+    assert tolerance_step("conductor.dampers.1.x_s", 0.5, 2.0) == 0.010
+    assert tolerance_step("conductor.dampers.x_s", 0.5, 3.0) == 0.010
+    assert tolerance_step("dampers.1.xi_s", 0.0, 0.3) == pytest.approx(0.003)
+    assert tolerance_step("conductor.dampers.1.M_d", 1.0, 3.0) == pytest.approx(0.02)

@@ -14,7 +14,8 @@ computes. The search (docs/continuation.md, "Optimisation"):
    to its range), started at the best scan point with a simplex of one scan cell,
    ``xatol`` = XTOL; the optimum is the lowest value of all evaluations;
 3. **tolerance**: the objective at the optimum +- TOLERANCE_STEP x the range of each key
-   (within the bounds): how much it worsens, and a check that no neighbour is lower;
+   (+- POSITION_TOLERANCE_M, 10 mm, for a physical damper position ``conductor.dampers[.P].x_s``;
+   within the bounds): how much it worsens, and a check that no neighbour is lower;
 4. **second method** (one continuable key, objective ``peak_amplitude``): the peak curve
    (engine/codim2/peak.py, the located amplitude maximum continued in the key as an extended
    system) over the bounds, started at the optimum; its lowest point must not lie below the
@@ -65,6 +66,9 @@ from conductor_cli.study.schema import OptimiseSpec, Study
 XTOL = 1e-3
 #: the tolerance step of the report, relative to each key's range (issue 15: +-1 %)
 TOLERANCE_STEP = 0.01
+#: the tolerance step of a physical damper position (``conductor.dampers[.P].x_s``, in m):
+#: the +-10 mm of issue 14, an installation tolerance, whatever the bounds
+POSITION_TOLERANCE_M = 0.010
 #: largest number of objective evaluations of the two-key local search
 MAX_LOCAL_EVALUATIONS = 80
 #: a value that cannot be read (no branch) enters the search as this
@@ -319,12 +323,22 @@ def _candidate_search(f: _Objective, spec: OptimiseSpec, n: int):
     return record, best, whole, bool(certified)
 
 
+def tolerance_step(key: str, lo: float, hi: float) -> float:
+    """The tolerance step of ``key`` over the bounds [lo, hi]: POSITION_TOLERANCE_M (m) for a
+    physical damper position (``conductor.dampers.x_s``, ``conductor.dampers.P.x_s``), else
+    TOLERANCE_STEP x the range."""
+    parts = key.split(".")
+    if parts[0] == "conductor" and parts[-1] == "x_s":
+        return POSITION_TOLERANCE_M
+    return TOLERANCE_STEP * (hi - lo)
+
+
 def _tolerance(f: _Objective, best: Evaluation, spec: OptimiseSpec) -> dict[str, Any]:
-    """Per key: the objective change at the optimum -+ TOLERANCE_STEP x range (a side
+    """Per key: the objective change at the optimum -+ :func:`tolerance_step` (a side
     beyond a bound is None)."""
     out = {}
     for key, (lo, hi) in spec.bounds.items():
-        step = TOLERANCE_STEP * (hi - lo)
+        step = tolerance_step(key, lo, hi)
         sides = {}
         for name, sign in (("minus", -1.0), ("plus", 1.0)):
             x = best.values[key] + sign * step
