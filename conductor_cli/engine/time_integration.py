@@ -75,7 +75,7 @@ def _check_common(params: ModelParams, omega_s: float, x0) -> np.ndarray:
 
 def time_rhs(model: ConductorModel, omega_s: float):
     """(t, x) -> f(x; omega_s) for solve_ivp: :meth:`ConductorModel.rhs_function`, the
-    right-hand side bit for bit with its constants evaluated once."""
+    right-hand side to rounding, its linear part one matrix evaluated once."""
     f = model.rhs_function(omega_s)
     return lambda _t, x: f(x)
 
