@@ -516,7 +516,7 @@ def _loose_settled_orbit(problem: PeriodicOrbitProblem, params: ModelParams, ome
     A slowly growing transient can pass the remaining-change test long before it settles
     (the test extrapolates the last cycles' changes geometrically): mode 112 of the Aster
     570 band at x_s = 0.5 m passed 1e-2 after 818 cycles at 65 % of its final amplitude,
-    where the correction failed; 1477 cycles further (1e-3) it converged to the stable
+    where the correction failed; 1477 cycles further (at 3e-3) it converged to the stable
     orbit, which the strict stage found after 6716 cycles from the start (docs/performance.md
     Sec. 8o)."""
     from conductor_cli.engine.time_integration import simulate_to_steady_state
