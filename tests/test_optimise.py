@@ -181,3 +181,13 @@ def test_tolerance_step_is_10_mm_for_a_physical_position_else_1_percent():
     assert tolerance_step("conductor.dampers.x_s", 0.5, 3.0) == 0.010
     assert tolerance_step("dampers.1.xi_s", 0.0, 0.3) == pytest.approx(0.003)
     assert tolerance_step("conductor.dampers.1.M_d", 1.0, 3.0) == pytest.approx(0.02)
+
+
+def test_damper_position_keys():
+    from conductor_cli.model.physical_axis import is_damper_position_key
+
+    assert is_damper_position_key("conductor.dampers.2.x_s")
+    assert is_damper_position_key("conductor.dampers.x_s")
+    assert not is_damper_position_key("conductor.dampers.1.M_d")
+    assert not is_damper_position_key("dampers.1.xi_s")
+    assert not is_damper_position_key("conductor.x_s")

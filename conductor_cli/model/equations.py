@@ -181,19 +181,17 @@ class ConductorModel:
         S, ST2, alpha_2 = self.S, 2.0 * self.S.T, self.alpha_2
         gamma = self.gamma if np.any(self.gamma != 0.0) else None
         ks, Minv, lambda_4 = self.modal_wavenumber_sq, self.inv_mass_ww, 0.25 * p.lambda_
-        term = self.self_damping
-        exponent = 0.0 if term is None else 0.5 * (term.exponent_y - 2.0)
-        if exponent != 0.0:  # SelfDampingTerm.damping with its constants evaluated once
-            om2 = self.modal_omega**2
-            coefficient = term.coefficient * self.modal_omega ** (term.exponent_f - 2.0)
+        term = self.self_damping  # linear (in A) for the amplitude exponent l = 2
+        damping = (term.damping_function(self.modal_omega)
+                   if term is not None and term.exponent_y != 2.0 else None)
         wake = -3.0 * omega_s * p.G
 
         def f(x: np.ndarray) -> np.ndarray:
             w, wd, q = x[:N], x[d:d + N], x[iq]
             out = A @ x
             force = lambda_4 * (ks @ (w * w)) * (ks * w)
-            if exponent != 0.0:
-                force += coefficient * (w * w + wd * wd / om2) ** exponent * wd
+            if damping is not None:
+                force += damping(w, wd) * wd
             if gamma is not None:
                 cubic = gamma * (S @ w - x[N:N + n]) ** 3
                 force += ST2 @ cubic

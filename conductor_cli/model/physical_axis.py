@@ -72,6 +72,15 @@ def physical_axis_keys_text() -> str:
     return ", ".join(PHYSICAL_AXIS_KEYS) + " (P a 1-based damper index)"
 
 
+def is_damper_position_key(key: Any) -> bool:
+    """Whether ``key`` is a physical damper position, ``conductor.dampers.P.x_s`` or
+    ``conductor.dampers.x_s`` (in m)."""
+    if key == ALL_DAMPERS_X_S:
+        return True
+    m = _DAMPER_KEY.fullmatch(key) if isinstance(key, str) else None
+    return m is not None and m.group(2) == "x_s"
+
+
 def is_physical_key(key: Any) -> bool:
     """Whether ``key`` names a physical quantity (starts with ``conductor.`` or ``wind.``)."""
     return isinstance(key, str) and key.startswith(("conductor.", "wind."))

@@ -101,9 +101,16 @@ class SelfDampingTerm:
     def damping(self, w, wd, omega):
         """b(a) for modal coordinates w, velocities wd (shape (N, ...)) and Omega_i (N,)."""
         om = omega.reshape((-1,) + (1,) * (np.ndim(w) - 1))
-        s = w**2 + wd**2 / om**2
-        c = self.coefficient * om ** (self.exponent_f - 2.0)
-        return c * s ** (0.5 * (self.exponent_y - 2.0))
+        return self.damping_function(om)(w, wd)
+
+    def damping_function(self, omega):
+        """(w, wd) -> b(a) = c_sd Omega^(m-2) (w^2 + wd^2/Omega^2)^((l-2)/2) at the modal
+        frequencies ``omega`` (shaped to broadcast with w), with everything that does not
+        depend on the state evaluated once (time integration calls it millions of times)."""
+        om2 = omega**2
+        c = self.coefficient * omega ** (self.exponent_f - 2.0)
+        e = 0.5 * (self.exponent_y - 2.0)
+        return lambda w, wd: c * (w**2 + wd**2 / om2) ** e
 
     def force_derivatives(self, w, wd, omega):
         """d(b w')/dw and d(b w')/dw' (each shape of w): the term acts mode by mode."""

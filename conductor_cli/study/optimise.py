@@ -327,8 +327,9 @@ def tolerance_step(key: str, lo: float, hi: float) -> float:
     """The tolerance step of ``key`` over the bounds [lo, hi]: POSITION_TOLERANCE_M (m) for a
     physical damper position (``conductor.dampers.x_s``, ``conductor.dampers.P.x_s``), else
     TOLERANCE_STEP x the range."""
-    parts = key.split(".")
-    if parts[0] == "conductor" and parts[-1] == "x_s":
+    from conductor_cli.model.physical_axis import is_damper_position_key
+
+    if is_damper_position_key(key):
         return POSITION_TOLERANCE_M
     return TOLERANCE_STEP * (hi - lo)
 
