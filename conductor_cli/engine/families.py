@@ -24,13 +24,18 @@ Starts, in this order:
     shedding frequency meets the lock-in mode's damped natural frequency, then
     margins of 1 % and 3 % either side). At each, first the backbone seeds: the lock-in
     mode moving harmonically at a ladder of amplitudes (``lock_in.BACKBONE_LADDERS``: the
-    next, shifted ladder while none gave a stable orbit) at the
+    next, shifted ladder while none gave a stable orbit; the other beam modes at rest) at the
     response frequency of the one-mode harmonic balance of its row (mid-plane stretching
     and the wake's lift, ``lock_in.lock_in_response_frequency``), the wake locked to it,
     corrected at that fixed omega_s; every distinct orbit is traced (stable ones first).
     Then the fixed-amplitude seeds (ladder ``lock_in.SEED_FORCING``, the guess at omega =
     omega_s corrected with the amplitude fixed and omega_s free; stable ones first). At
-    omega_s* a time-integration start as (b) runs only when no seed traced a stable orbit.
+    omega_s*, when no seed traced a stable orbit: the carried seeds (orbits of another basis
+    of the same job: the one-mode probe's orbit that centred an orbit window, the first
+    pass's stable orbits for a widened one; ``lock_in.seed_guess``), then the
+    backbone ladders again with the other beam modes in their linear response
+    (``lock_in.with_linear_response``), and only when none of those traced a stable orbit a
+    time-integration start as (b).
     Until one traces a stable lock-in branch. They are recorded with kind ``lock_in`` (and
     ``seed`` backbone or harmonic_balance).
 (e) when no start is given and (a)-(d) found no branch: a time-integration start at the
@@ -63,12 +68,17 @@ from conductor_cli.engine.branch import Branch, join_two_sided, trace_branch, tr
 from conductor_cli.engine.case import Case
 from conductor_cli.engine.hopf import HopfPoint, find_hopf_points, hopf_initial_coefficients
 from conductor_cli.engine.lock_in import (
+    BACKBONE_GUESSES,
     BACKBONE_LADDERS,
     BACKBONE_NEWTON_ITERATIONS,
     SEED_FORCING,
+    LockInSeed,
     lock_in_orbit_guess,
     lock_in_response_frequency,
+    lock_in_seed,
     lock_in_starts,
+    seed_guess,
+    with_linear_response,
 )
 from conductor_cli.engine.problem import OrbitPoint, PeriodicOrbitProblem
 from conductor_cli.engine.progress import Progress
@@ -91,6 +101,9 @@ class StartStatus(StrEnum):
     DUPLICATE = "duplicate"
     OUTSIDE_RANGE = "outside_range"
     FAILED = "failed"
+    #: an optional start (a carried seed) that reached no new stable orbit: not traced, and
+    #: not a failure of the job (the starts after it run)
+    NO_NEW_STABLE_ORBIT = "no_new_stable_orbit"
 
 
 class ResultStatus(StrEnum):
@@ -575,22 +588,24 @@ def compute_families(case: Case, progress: Progress | None = None) -> Families:
     # (0.68 s vs 78 s measured for configs/two_dampers.yaml). Parallelism comes from the
     # runner's processes instead.
     with threadpool_limits(limits=1):
-        record = None
+        record, seeds = None, ()
         if case.orbit_window:
-            from conductor_cli.engine.orbit_window import orbit_centred_case
+            from conductor_cli.engine.orbit_window import orbit_centred_case_and_seed
 
-            case, record = orbit_centred_case(case)
+            case, record, seed = orbit_centred_case_and_seed(case)
+            seeds = () if seed is None else (seed,)
         # an orbit window's pass may be replaced by a wider one: its span maxima (the
         # observables' costliest part, used by no decision) wait for the pass that is kept
-        search = _FamilySearch(case, progress, defer_span=record is not None)
+        search = _FamilySearch(case, progress, defer_span=record is not None, seeds=seeds)
         result = search.run()
         if record is not None:
             from conductor_cli.engine.orbit_window import widened_case
 
             wider = widened_case(case, result, record, DAMPER_ATTACHMENT_ERROR_MAX)
             if wider is not None:
+                seeds = stable_orbit_seeds(search, result.branches)
                 case, record = wider
-                search = _FamilySearch(case, progress, defer_span=True)
+                search = _FamilySearch(case, progress, defer_span=True, seeds=seeds)
                 result = search.run()
             result = _with_span_maxima(search.problem, result)
         basis = result.basis if record is None else {**result.basis, "orbit_window": record}
@@ -605,11 +620,47 @@ def _with_span_maxima(problem: PeriodicOrbitProblem, result: Families) -> Famili
     return replace(result, branches=branches)
 
 
+def stable_orbit_seeds(search: _FamilySearch, branches: Sequence[Branch]
+                       ) -> tuple[LockInSeed, ...]:
+    """The :class:`lock_in.LockInSeed` of every branch of ``search`` with a stable orbit
+    (the lock-in labelled ones first): its stable orbit nearest in omega_s to the first
+    lock-in start (or to the range's middle when there is none), to start the same families
+    in a wider basis."""
+    params = search.problem.model.params
+    starts = lock_in_starts(params, search.range, search_window=search.window)
+    target = starts[0] if starts else 0.5 * sum(search.range)
+    seeds = []
+    for b in sorted(branches, key=lambda b: family_label(b, params) != "lock-in"):
+        stable = [p for p in b.points if p.regular and p.floquet is not None
+                  and p.floquet.stable and p.observables.amplitude > 0]
+        if stable:
+            near = min(stable, key=lambda p: abs(p.omega_s - target))
+            seeds.append(lock_in_seed(search.problem, near.z, near.omega_s))
+    return tuple(seeds)
+
+
+def lock_in_probe(case: Case) -> LockInSeed | None:
+    """The first stable backbone seed at the first lock-in start of ``case``
+    (:func:`lock_in.lock_in_starts`; the seeds of BACKBONE_LADDERS in order, stopping at
+    the first stable orbit), without tracing, as a :class:`lock_in.LockInSeed`: where the
+    lock-in orbit vibrates, and a start for it in another basis. None when there is no
+    start or no stable seed."""
+    with threadpool_limits(limits=1):
+        search = _FamilySearch(case, None, defer_span=True)  # (no span maxima needed)
+        starts = lock_in_starts(case.params, search.range, search_window=search.window)
+        seeds = search._ladder_seeds(starts[0], first_stable=True) if starts else []
+        stable = [p for p, _ in seeds if p.floquet is not None and p.floquet.stable]
+        if stable:
+            return lock_in_seed(search.problem, stable[0].z, stable[0].omega_s)
+    return None
+
+
 def lock_in_orbit_frequency(case: Case) -> float | None:
-    """The response frequency omega (nondimensional) of the first stable backbone seed at
-    the first lock-in start of ``case`` (:func:`lock_in.lock_in_starts`; the seeds of
-    BACKBONE_LADDERS in order, stopping at the first stable orbit), without tracing: where
-    the lock-in orbit vibrates. None when there is no start or no stable seed.
+    """The response frequency omega (nondimensional) of :func:`lock_in_probe`'s orbit: the
+    first stable backbone seed at the first lock-in start of ``case``
+    (:func:`lock_in.lock_in_starts`; the seeds of BACKBONE_LADDERS in order, stopping at
+    the first stable orbit), without tracing: where the lock-in orbit vibrates. None when
+    there is no start or no stable seed.
 
     Only an estimate for centring a mode window (:mod:`orbit_window`; the window is then
     checked by the damper attachment error and widened where it is not enough). On the
@@ -619,14 +670,8 @@ def lock_in_orbit_frequency(case: Case) -> float | None:
     at that start, the ladder (rising in amplitude) reaches the smaller one first, whose
     frequency then centres the window (the largest one did before); the attachment check
     of the traced family covers the other's frequencies."""
-    with threadpool_limits(limits=1):
-        search = _FamilySearch(case, None, defer_span=True)  # (no span maxima needed)
-        starts = lock_in_starts(case.params, search.range, search_window=search.window)
-        seeds = search._ladder_seeds(starts[0], first_stable=True) if starts else []
-        stable = [p for p, _ in seeds if p.floquet is not None and p.floquet.stable]
-        if stable:
-            return float(search.problem.hb.split(stable[0].z)[1])
-    return None
+    seed = lock_in_probe(case)
+    return None if seed is None else seed.omega
 
 
 def search_window(omega_s_range: tuple[float, float]) -> tuple[float, float]:
@@ -638,8 +683,10 @@ def search_window(omega_s_range: tuple[float, float]) -> tuple[float, float]:
 class _FamilySearch:
     """The state of one job: the problem, the branches traced and the starts tried."""
 
-    def __init__(self, case: Case, progress: Progress | None, defer_span: bool = False):
+    def __init__(self, case: Case, progress: Progress | None, defer_span: bool = False,
+                 seeds: Sequence[LockInSeed] = ()):
         self.case, self.progress = case, progress
+        self.seeds = tuple(seeds)  # orbits from another basis (:meth:`_carried_starts`)
         self.job_start = time.perf_counter()
         self.range = case.omega_s_range
         self.window = search_window(self.range)
@@ -813,14 +860,7 @@ class _FamilySearch:
         starts = lock_in_starts(self.problem.model.params, self.range,
                                 search_window=self.window)
         for k, ws in enumerate(starts):
-            seeds = self._ladder_seeds(ws)
-            for point, amplitude in seeds:
-                if _on_existing_branch(self.problem, self.branches, point):
-                    continue
-                self._trace_both_ways(point, StartRecord(
-                    "lock_in", ws, StartStatus.TRACED,
-                    detail={"seed": "backbone", "seed_amplitude": amplitude}),
-                    {"kind": "lock_in", "omega_s": ws, "seed": "backbone"})
+            self._trace_backbone_seeds(ws, self._ladder_seeds(ws))
             if self._has_stable_lock_in():
                 return
             for point, forcing in self._harmonic_balance_seeds(ws):
@@ -834,33 +874,58 @@ class _FamilySearch:
                 if self._has_stable_lock_in():
                     return
             if k == 0 and not self._has_stable_orbit():
-                self._time_integration_start(ws, kind="lock_in")
+                self._carried_starts(ws)
                 if self._has_stable_lock_in():
                     return
+                self._trace_backbone_seeds(ws, self._ladder_seeds(ws, form="linear"),
+                                           form="linear")
+                if self._has_stable_lock_in():
+                    return
+                if not self._has_stable_orbit():
+                    self._time_integration_start(ws, kind="lock_in")
+                    if self._has_stable_lock_in():
+                        return
 
-    def _ladder_seeds(self, omega_s: float, first_stable: bool = False
+    def _trace_backbone_seeds(self, omega_s: float, seeds, form: str = "rest") -> None:
+        """Trace each backbone seed (OrbitPoint, amplitude) of ``seeds`` both ways, skipping
+        those on a branch already traced; recorded as lock-in starts (``seed`` backbone,
+        with the guess form when it is not "rest")."""
+        for point, amplitude in seeds:
+            if _on_existing_branch(self.problem, self.branches, point):
+                continue
+            detail = {"seed": "backbone", "seed_amplitude": amplitude}
+            if form != "rest":
+                detail["guess"] = form
+            self._trace_both_ways(point, StartRecord("lock_in", omega_s, StartStatus.TRACED,
+                                                     detail=detail),
+                                  {"kind": "lock_in", "omega_s": omega_s, "seed": "backbone"})
+
+    def _ladder_seeds(self, omega_s: float, first_stable: bool = False, form: str = "rest"
                       ) -> list[tuple[OrbitPoint, float]]:
-        """The backbone seeds at omega_s of BACKBONE_LADDERS in turn, the next ladder only
-        while none so far gave a stable orbit; with ``first_stable`` the seeds up to the
-        first stable orbit only (in ladder order: :func:`lock_in_orbit_frequency`)."""
+        """The backbone seeds at omega_s of BACKBONE_LADDERS in turn, in the guess form
+        ``form`` (lock_in.BACKBONE_GUESSES), the next ladder only while none so far gave a
+        stable orbit; with ``first_stable`` the seeds up to the first stable orbit only (in
+        ladder order: :func:`lock_in_orbit_frequency`)."""
         seeds: list[tuple[OrbitPoint, float]] = []
         for ladder in BACKBONE_LADDERS:
             if any(p.floquet is not None and p.floquet.stable for p, _ in seeds):
                 break
-            seeds += self._backbone_seeds(omega_s, ladder, seeds, first_stable)
+            seeds += self._backbone_seeds(omega_s, ladder, seeds, first_stable, form)
         return seeds
 
     def _backbone_seeds(self, omega_s: float, ladder: Sequence[float],
                         known: Sequence[tuple[OrbitPoint, float]] = (),
-                        first_stable: bool = False) -> list[tuple[OrbitPoint, float]]:
+                        first_stable: bool = False, form: str = "rest"
+                        ) -> list[tuple[OrbitPoint, float]]:
         """The distinct orbits at the fixed shedding frequency omega_s reached from the
         backbone guesses: for each amplitude A = B / |F| of ``ladder``, the guess of
         :func:`lock_in.lock_in_orbit_guess` at the response frequency of
-        :func:`lock_in.lock_in_response_frequency`, corrected by Newton at fixed omega_s
-        (amplitude free). Kept: converged, lock-in amplitude above 1e-6 (not the trivial
-        state) and not within 1e-6 relative of an orbit already kept (or of ``known``).
-        Stable ones first; with the seed amplitude A. ``first_stable``: the ladder stops at
-        the first stable orbit kept."""
+        :func:`lock_in.lock_in_response_frequency` (``form`` "linear": the other states in
+        their linear response, :func:`lock_in.with_linear_response`), corrected by Newton
+        at fixed omega_s (amplitude free). Kept: converged, lock-in amplitude above 1e-6
+        (not the trivial state) and not within 1e-6 relative of an orbit already kept (or
+        of ``known``). Stable ones first; with the seed amplitude A. ``first_stable``: the
+        ladder stops at the first stable orbit kept."""
         problem, F = self.problem, self.problem.model.params.F
         if F == 0:
             return []
@@ -871,6 +936,10 @@ class _FamilySearch:
             omega, wake = lock_in_response_frequency(problem, omega_s, amplitude, omega_d)
             z = None if omega is None else lock_in_orbit_guess(problem, omega_s, amplitude,
                                                                 omega, wake)
+            if z is not None and form == "linear":
+                z = with_linear_response(problem, z, omega_s)
+            elif form not in BACKBONE_GUESSES:
+                raise ValueError(f"unknown backbone guess form {form!r}")
             if z is None:
                 continue
             z, ok, _ = problem.correct_fixed(z, omega_s, BACKBONE_NEWTON_ITERATIONS,
@@ -936,6 +1005,45 @@ class _FamilySearch:
             lambda d, counted: trace_branch(self.problem, point, d, self.range,
                                             counted=counted, **kw)[0], direction)
         self._keep(join_two_sided(fwd, back), record, check_duplicate=False)
+
+    def _carried_starts(self, omega_s: float) -> None:
+        """Starts from the orbits of another basis (``seeds``: the one-mode probe's orbit
+        that centred the window, or the first pass's stable orbits for a widened window),
+        in turn until one traces a stable lock-in branch: the guess of
+        :func:`lock_in.seed_guess` corrected at omega_s (BACKBONE_NEWTON_ITERATIONS);
+        traced both ways when it converges to a stable orbit that no branch holds yet. They
+        are tried where the seeds traced no stable orbit, before a time integration. A
+        seed that converges to no new stable orbit is recorded as such (not a failure)."""
+        problem = self.problem
+        for n, seed in enumerate(self.seeds):
+            detail = {"seed": "carried", "seed_index": n, "seed_omega_s": seed.omega_s,
+                      "seed_omega": seed.omega}
+            z = seed_guess(problem, seed, omega_s)
+            ok = False
+            if z is not None:
+                z, ok, _ = problem.correct_fixed(z, omega_s, BACKBONE_NEWTON_ITERATIONS)
+                ok = ok and bool(np.all(np.isfinite(z)))
+            point = problem.make_point(np.concatenate([z, [omega_s]])) if ok else None
+            if point is None or point.observables.amplitude <= 1e-6:
+                why = "its guess did not converge" if point is None else "converged to rest"
+            elif point.floquet is None or not point.floquet.stable:
+                why = "converged to an unstable orbit"
+            elif _on_existing_branch(problem, self.branches, point):
+                self.starts.append(StartRecord("lock_in", omega_s, StartStatus.DUPLICATE,
+                                               "lies on a branch already traced",
+                                               detail=detail))
+                continue
+            else:
+                self._trace_both_ways(point, StartRecord("lock_in", omega_s,
+                                                         StartStatus.TRACED, detail=detail),
+                                      {"kind": "lock_in", "omega_s": omega_s,
+                                       "seed": "carried"})
+                if self._has_stable_lock_in():
+                    return
+                continue
+            self.starts.append(StartRecord("lock_in", omega_s,
+                                           StartStatus.NO_NEW_STABLE_ORBIT,
+                                           f"carried seed: {why}", detail=detail))
 
     def _time_integration_start(self, omega_s: float, kind: str = "time_integration") -> None:
         point, info = orbit_from_time_integration(self.problem, omega_s)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -177,6 +178,117 @@ def lock_in_orbit_guess(problem, omega_s: float, amplitude: float,
     return hb.join(C, omega)
 
 
+def with_linear_response(problem, z: np.ndarray, omega_s: float,
+                         fixed: np.ndarray | None = None) -> np.ndarray | None:
+    """The guess ``z`` = [vec(C), omega] with every state outside ``fixed`` (a boolean mask
+    over the states; default the lock-in mode's w_j, w_j' and the wake's q, q') replaced by
+    its linear response to the fixed ones: harmonic by harmonic, with the phasor
+    Z_k = C_cos,k - i C_sin,k (x = Re(Z_k e^{ik theta})) and A = df/dx at rest (the rest
+    Jacobian at omega_s, ``ConductorModel.trivial_jacobians``),
+
+        (i k omega I - A_OO) Z_O,k = A_OF Z_F,k,        k = 1 .. H,
+
+    F the fixed states, O the others (by default the other beam modes, the residual modes
+    and the suspended masses), their means zero. With the default this is the guess of
+    :func:`lock_in_orbit_guess` with the other beam modes in the response that the dampers
+    and the in-span masses drive, instead of at rest: on a high mode the wake pulls the
+    orbit's frequency onto a neighbour (module ``orbit_window``), which then moves as much
+    as mode j itself (Aster 570, j = 176: mode 178 at 3.9 against 5.4 of mode 176). None
+    when a system is singular or the response is not finite."""
+    model, hb = problem.model, problem.hb
+    C, omega = hb.split(z)
+    C = np.array(C)
+    A = model.trivial_jacobians([omega_s])[0]
+    if fixed is None:
+        fixed = np.zeros(model.n_states, dtype=bool)
+        fixed[[model.j, model.d + model.j, model.iq, model.iqd]] = True
+    free = ~fixed
+    A_oo, A_of = A[np.ix_(free, free)], A[np.ix_(free, fixed)]
+    eye = np.eye(A_oo.shape[0])
+    C[free, 0] = 0.0
+    for k in range(1, hb.harmonics + 1):
+        Z_f = C[fixed, 2 * k - 1] - 1j * C[fixed, 2 * k]
+        try:
+            Z_o = np.linalg.solve(1j * k * omega * eye - A_oo, A_of @ Z_f)
+        except np.linalg.LinAlgError:
+            return None
+        C[free, 2 * k - 1], C[free, 2 * k] = Z_o.real, -Z_o.imag
+    return hb.join(C, omega) if np.all(np.isfinite(C)) else None
+
+
+@dataclass(frozen=True)
+class LockInSeed:
+    """A periodic orbit carried from one mode basis to another (nondimensional): its
+    shedding frequency omega_s, response frequency omega, the sine modes it carries
+    (``mode_numbers``, the lock-in mode among them; a sine mode has the same shape in every
+    basis), the number of suspended masses, and the harmonic-balance coefficients
+    (2 (m + n_dampers + 1), 2H + 1) of the carried states: the positions w_i (i in
+    ``mode_numbers``), v_p, q, then their velocities in the same order. Residual modes are
+    not carried (their shapes depend on the basis)."""
+
+    omega_s: float
+    omega: float
+    mode_numbers: tuple[int, ...]
+    n_dampers: int
+    coefficients: np.ndarray
+
+    def __post_init__(self):
+        modes = tuple(int(m) for m in self.mode_numbers)
+        object.__setattr__(self, "mode_numbers", modes)
+        c = np.array(self.coefficients, dtype=float)
+        rows = 2 * (len(modes) + self.n_dampers + 1)
+        if (c.ndim != 2 or c.shape[0] != rows or c.shape[1] % 2 != 1
+                or not np.all(np.isfinite(c))):
+            raise ValueError(f"LockInSeed.coefficients: a finite ({rows}, 2H + 1) array")
+        c.flags.writeable = False
+        object.__setattr__(self, "coefficients", c)
+
+
+def _carried_states(model, modes: Sequence[int], dampers: bool) -> list[int]:
+    """The state indices, in :class:`LockInSeed` row order, of the sine modes ``modes``
+    (all in the model), the suspended masses (when ``dampers``) and the wake: positions,
+    then velocities."""
+    index = {int(m): i for i, m in enumerate(model.mode_numbers)}
+    positions = [index[m] for m in modes]
+    positions += list(range(model.N, model.N + model.n)) if dampers else []
+    positions.append(model.iq)
+    return positions + [model.d + r for r in positions]
+
+
+def lock_in_seed(problem, z: np.ndarray, omega_s: float) -> LockInSeed:
+    """The :class:`LockInSeed` of the orbit z = [vec(C), omega] of ``problem`` at omega_s:
+    every sine mode, suspended mass and the wake."""
+    model = problem.model
+    C, omega = problem.hb.split(z)
+    modes = tuple(int(m) for m in model.mode_numbers)
+    return LockInSeed(float(omega_s), float(omega), modes, model.n,
+                      C[_carried_states(model, modes, True)])
+
+
+def seed_guess(problem, seed: LockInSeed, omega_s: float) -> np.ndarray | None:
+    """A guess z of ``problem`` at omega_s from ``seed``: the carried states both bases
+    have (the shared sine modes, the suspended masses when their number agrees, the wake;
+    the harmonics both have, the others zero), every other state in its linear response
+    to them (:func:`with_linear_response`). None when the lock-in mode is not carried, or
+    as that function."""
+    model, hb = problem.model, problem.hb
+    mine = {int(m) for m in model.mode_numbers}
+    if int(model.mode_numbers[model.j]) not in seed.mode_numbers:
+        return None
+    dampers = seed.n_dampers == model.n
+    m, n = len(seed.mode_numbers), seed.n_dampers
+    shared = [a for a, mode in enumerate(seed.mode_numbers) if mode in mine]
+    positions = shared + ([m + p for p in range(n)] if dampers else []) + [m + n]
+    rows = positions + [m + n + 1 + r for r in positions]
+    targets = _carried_states(model, [seed.mode_numbers[a] for a in shared], dampers)
+    C = np.zeros((hb.n_states, hb.K))
+    K = min(hb.K, seed.coefficients.shape[1])
+    C[targets, :K] = seed.coefficients[rows, :K]
+    fixed = np.zeros(model.n_states, dtype=bool)
+    fixed[targets] = True
+    return with_linear_response(problem, hb.join(C, seed.omega), omega_s, fixed)
+
+
 #: lock-in modal amplitudes A of the backbone seeds: B = |F| A = 0.3 * 1.35^k, k = 0..19
 #: (0.3 to 90; the ladder of SEED_FORCING, refined: a start converges from about a factor
 #: of two around the orbit's amplitude, measured on the Aster 570 envelope modes)
@@ -188,6 +300,13 @@ BACKBONE_LADDER_OFFSETS = (0.0, 0.5, 0.25, 0.75)
 BACKBONE_LADDERS = tuple(tuple(0.3 * 1.35 ** (k + off) for k in range(20))
                          for off in BACKBONE_LADDER_OFFSETS)
 BACKBONE_FORCING = BACKBONE_LADDERS[0]
+#: the forms of a backbone guess: "rest" the other beam modes at rest
+#: (:func:`lock_in_orbit_guess`; every start), "linear" in their linear response
+#: (:func:`with_linear_response`; at the coincidence, where "rest" gave no stable orbit,
+#: before a time integration). Aster 570 band, 164 modes, every ladder at the coincidence:
+#: "rest" reached a stable orbit on 136 modes at x_s = 1.465 m and 129 at 0.5 m, "linear"
+#: on 146 and 132, each on some the other missed; together on 157 and 141
+BACKBONE_GUESSES = ("rest", "linear")
 #: fixed-point iterations of the response frequency of a backbone seed
 BACKBONE_ITERATIONS = 3
 #: Newton iterations of a backbone seed's correction at fixed omega_s

@@ -64,19 +64,28 @@ def orbit_centred_case(case) -> tuple[Any, dict[str, Any]]:
     choice). The case's ``beam_modes`` is a window of w modes; the record gives the estimate
     omega_o (None when no stable orbit was found: the window stays around j), the centre c,
     the window and the residual modes' reference mode."""
-    from conductor_cli.engine.families import lock_in_orbit_frequency
+    centred, record, _ = orbit_centred_case_and_seed(case)
+    return centred, record
+
+
+def orbit_centred_case_and_seed(case):
+    """:func:`orbit_centred_case` and the one-mode orbit that centred it, as a
+    :class:`lock_in.LockInSeed` for the centred window (None when there is none):
+    (case, record, seed)."""
+    from conductor_cli.engine.families import lock_in_probe
 
     params = case.params
     j, w = params.lock_in_mode, len(params.mode_numbers)
     probe = replace(case, params=params.with_values(beam_modes=[j]), orbit_window=False)
-    omega_o = lock_in_orbit_frequency(probe)
+    seed = lock_in_probe(probe)
+    omega_o = None if seed is None else seed.omega
     record: dict[str, Any] = {"requested_window": list(params.mode_numbers),
                               "orbit_omega": omega_o}
     if omega_o is None:
         record |= {"centre": None, "window": list(params.mode_numbers),
                    "reason": "no stable backbone orbit in the one-mode basis: window kept "
                              "around the lock-in mode"}
-        return replace(case, orbit_window=False), record
+        return replace(case, orbit_window=False), record, None
     c = nearest_sine_mode(omega_o, params.s)
     window = orbit_window(j, c, (w - 1) // 2)
     changes: dict[str, Any] = {"beam_modes": list(window)}
@@ -85,7 +94,7 @@ def orbit_centred_case(case) -> tuple[Any, dict[str, Any]]:
     record |= {"centre": c, "window": list(window),
                "pull_spacings": (omega_o - bare_frequency(j, params.s))
                / (bare_frequency(j + 1, params.s) - bare_frequency(j, params.s))}
-    return replace(case, params=params.with_values(changes), orbit_window=False), record
+    return replace(case, params=params.with_values(changes), orbit_window=False), record, seed
 
 
 def widened_case(case, result, record: dict[str, Any], error_max: float):
@@ -126,5 +135,5 @@ def widened_case(case, result, record: dict[str, Any], error_max: float):
     return replace(case, params=params.with_values(changes)), widened
 
 
-__all__ = ["bare_frequency", "nearest_sine_mode", "orbit_centred_case", "orbit_window",
-           "widened_case"]
+__all__ = ["bare_frequency", "nearest_sine_mode", "orbit_centred_case",
+           "orbit_centred_case_and_seed", "orbit_window", "widened_case"]
