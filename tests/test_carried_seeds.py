@@ -157,3 +157,61 @@ def test_a_widened_window_starts_from_the_first_passs_orbit(aster_mode_176):
     amps = [p.observables.amplitude for _, p in orbits_at(problem, families.branches, ws)
             if p.floquet.stable]
     assert any(abs(a / point.observables.amplitude - 1) < 1e-8 for a in amps), amps
+
+
+def test_node_guess_reaches_the_orbit_that_time_integration_finds():
+    """Aster 570 mode 118 with the damper at 0.5 m (window 118 ... 121): its stable orbit
+    is modes 118 and 119 at nearly equal amplitude in anti-phase, which leaves the damper
+    still. No guess with the other modes at rest or in their linear response reaches a
+    stable orbit at the coincidence; the node guess (lock_in.with_node_partner, mode j + 1)
+    does, and that orbit is the one a time integration from rest settles on (amplitude to
+    1e-8, frequency to 1e-10)."""
+    _, centred, record, _ = _band_mode_case(0.5, 118)
+    assert record["window"] == [118, 119, 120, 121]
+    search = _FamilySearch(centred, None, defer_span=True)
+    problem = search.problem
+    ws = lock_in_starts(problem.model.params, search.range, search_window=search.window)[0]
+    for form in ("rest", "linear"):
+        assert not any(p.floquet.stable for p, _ in search._ladder_seeds(ws, form=form))
+    node = [p for p, _ in search._ladder_seeds(ws, form="node+1") if p.floquet.stable]
+    assert len(node) == 1
+    point, info = orbit_from_time_integration(problem, ws)
+    assert point is not None and point.floquet.stable, info
+    assert abs(node[0].observables.amplitude / point.observables.amplitude - 1) < 1e-8
+    assert abs(node[0].z[-1] / point.z[-1] - 1) < 1e-10
+    C = problem.hb.split(node[0].z)[0]
+    h1 = np.hypot(C[:2, 1], C[:2, 2])  # first harmonic of modes 118, 119
+    assert 0.9 < h1[1] / h1[0] < 1.0
+
+
+def test_node_partner_leaves_a_single_damper_still():
+    """with_node_partner on a one-damper model: the pair's motion at the damper,
+    S_j w_j + S_c w_c, is zero at every harmonic (to rounding), w_c = -(S_j/S_c) w_j; the
+    other free rows are the linear response (their harmonic-balance rows vanish on a linear
+    model); no partner outside the basis, none equal to j, none with a node at the damper."""
+    from conductor_cli.engine.lock_in import with_node_partner
+    from conductor_cli.model.params import Damper
+
+    damper = Damper(xi_s=0.07, alpha_1=0.02, alpha_2=0.1, k=3e3, gamma=0.0, c_d=40.0)
+    params = ModelParams(beam_modes=[2, 3, 4, 6], lock_in_mode=3, lambda_=0.0,
+                         dampers=[damper])
+    problem = PeriodicOrbitProblem(ConductorModel(params), SolverSettings(harmonics=3))
+    model, hb = problem.model, problem.hb
+    rng = np.random.default_rng(11)
+    C = np.zeros((hb.n_states, hb.K))
+    fixed = [model.j, model.d + model.j, model.iq, model.iqd]
+    C[fixed, 1:] = rng.normal(size=(4, hb.K - 1))
+    omega_s = omega = 1.05 * model.modal_omega[model.j]
+    z = with_node_partner(problem, hb.join(C, omega), omega_s, 4)
+    C2 = hb.split(z)[0]
+    at_damper = model.S[0, 1] * C2[1] + model.S[0, 2] * C2[2]  # modes 3 and 4
+    assert np.abs(at_damper).max() <= 1e-13 * np.abs(C2[model.j]).max()
+    assert np.allclose(C2[2], -model.S[0, 1] / model.S[0, 2] * C2[1], rtol=1e-14, atol=0)
+    R = hb.residual(z, omega_s)[:-1].reshape(hb.n_states, hb.K)
+    others = [0, 3, model.N, model.d, model.d + 3, model.d + model.N]  # modes 2, 6, damper
+    assert np.abs(R[others]).max() <= 1e-12 * np.abs(omega * C2 @ hb.D.T).max()
+    assert with_node_partner(problem, hb.join(C, omega), omega_s, 5) is None
+    assert with_node_partner(problem, hb.join(C, omega), omega_s, 3) is None
+    at_node = PeriodicOrbitProblem(ConductorModel(params.with_values(xi_s=0.5)),
+                                   SolverSettings(harmonics=3))  # sin(4 pi / 2) = 0
+    assert with_node_partner(at_node, hb.join(C, omega), omega_s, 4) is None

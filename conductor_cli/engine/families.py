@@ -34,8 +34,9 @@ Starts, in this order:
     of the same job: the one-mode probe's orbit that centred an orbit window, the first
     pass's stable orbits for a widened one; ``lock_in.seed_guess``), then the
     backbone ladders again with the other beam modes in their linear response
-    (``lock_in.with_linear_response``), and only when none of those traced a stable orbit a
-    time-integration start as (b).
+    (``lock_in.with_linear_response``), then with mode j + 1 or j - 1 moving with mode j so
+    that the dampers stand still (``lock_in.with_node_partner``), each only while the ones
+    before traced no stable orbit, and last a time-integration start as (b).
     Until one traces a stable lock-in branch. They are recorded with kind ``lock_in`` (and
     ``seed`` backbone or harmonic_balance).
 (e) when no start is given and (a)-(d) found no branch: a time-integration start at the
@@ -79,6 +80,7 @@ from conductor_cli.engine.lock_in import (
     lock_in_starts,
     seed_guess,
     with_linear_response,
+    with_node_partner,
 )
 from conductor_cli.engine.problem import OrbitPoint, PeriodicOrbitProblem
 from conductor_cli.engine.progress import Progress
@@ -874,17 +876,22 @@ class _FamilySearch:
                 if self._has_stable_lock_in():
                     return
             if k == 0 and not self._has_stable_orbit():
-                self._carried_starts(ws)
-                if self._has_stable_lock_in():
-                    return
-                self._trace_backbone_seeds(ws, self._ladder_seeds(ws, form="linear"),
-                                           form="linear")
-                if self._has_stable_lock_in():
-                    return
-                if not self._has_stable_orbit():
-                    self._time_integration_start(ws, kind="lock_in")
+                for start in self._before_time_integration(ws):
+                    start()
                     if self._has_stable_lock_in():
                         return
+                    if self._has_stable_orbit():
+                        break
+
+    def _before_time_integration(self, omega_s: float):
+        """The starts at the coincidence when no seed traced a stable orbit, in order, each
+        only while the ones before traced none: the carried seeds, the backbone ladders in
+        each guess form but "rest" (lock_in.BACKBONE_GUESSES), a time integration."""
+        yield lambda: self._carried_starts(omega_s)
+        for form in BACKBONE_GUESSES[1:]:
+            yield lambda form=form: self._trace_backbone_seeds(
+                omega_s, self._ladder_seeds(omega_s, form=form), form=form)
+        yield lambda: self._time_integration_start(omega_s, kind="lock_in")
 
     def _trace_backbone_seeds(self, omega_s: float, seeds, form: str = "rest") -> None:
         """Trace each backbone seed (OrbitPoint, amplitude) of ``seeds`` both ways, skipping
@@ -936,10 +943,8 @@ class _FamilySearch:
             omega, wake = lock_in_response_frequency(problem, omega_s, amplitude, omega_d)
             z = None if omega is None else lock_in_orbit_guess(problem, omega_s, amplitude,
                                                                 omega, wake)
-            if z is not None and form == "linear":
-                z = with_linear_response(problem, z, omega_s)
-            elif form not in BACKBONE_GUESSES:
-                raise ValueError(f"unknown backbone guess form {form!r}")
+            if z is not None and form != "rest":
+                z = self._guess_in_form(z, omega_s, form)
             if z is None:
                 continue
             z, ok, _ = problem.correct_fixed(z, omega_s, BACKBONE_NEWTON_ITERATIONS,
@@ -956,6 +961,17 @@ class _FamilySearch:
                 break
         return sorted(found, key=lambda s: not (s[0].floquet is not None
                                                 and s[0].floquet.stable))
+
+    def _guess_in_form(self, z: np.ndarray, omega_s: float, form: str) -> np.ndarray | None:
+        """The backbone guess z (other modes at rest) in the guess form ``form`` of
+        lock_in.BACKBONE_GUESSES."""
+        problem = self.problem
+        if form == "linear":
+            return with_linear_response(problem, z, omega_s)
+        if form in ("node+1", "node-1"):
+            j = int(problem.model.mode_numbers[problem.model.j])
+            return with_node_partner(problem, z, omega_s, j + (1 if form == "node+1" else -1))
+        raise ValueError(f"unknown backbone guess form {form!r}")
 
     def _seed_abandon(self, found: Sequence[tuple[OrbitPoint, float]]):
         """The backbone seeds' Newton stop (:meth:`PeriodicOrbitProblem.correct_fixed`): an

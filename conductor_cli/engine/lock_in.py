@@ -216,6 +216,39 @@ def with_linear_response(problem, z: np.ndarray, omega_s: float,
     return hb.join(C, omega) if np.all(np.isfinite(C)) else None
 
 
+def with_node_partner(problem, z: np.ndarray, omega_s: float, partner: int
+                      ) -> np.ndarray | None:
+    """The guess ``z`` with the sine mode ``partner`` (a mode number of the basis, not j)
+    moving with the lock-in mode, w_c = r w_j, r = -(S_c . S_j) / (S_c . S_c) (S_i the
+    mode shapes at the dampers: the pair's motion at the dampers is zero, in least squares
+    over the dampers), and every other state in its linear response to w_j, w_c and the
+    wake (:func:`with_linear_response`). Near a clamp S_c ~ S_j and r ~ -1: two neighbours
+    in anti-phase leave the damper still. None without that mode, when it has nodes at
+    every damper (S_c = 0), or as :func:`with_linear_response`.
+
+    Measured on the Aster 570 band with the damper at 0.5 m: modes 110, 112, 118 and 119
+    have a stable orbit of this form (modes j and j + 1 at nearly equal amplitude, -0.99 of
+    each other) that neither the guess with the other modes at rest nor in their linear
+    response reaches; a time integration from rest settles on the same orbit (amplitude to
+    1e-6) after 738-2193 cycles."""
+    model, hb = problem.model, problem.hb
+    modes = [int(m) for m in model.mode_numbers]
+    if partner not in modes or partner == modes[model.j]:
+        return None
+    c, j = modes.index(partner), model.j
+    S_c, S_j = model.S[:, c], model.S[:, j]
+    norm = float(S_c @ S_c)
+    if norm <= 1e-24 * float(S_j @ S_j):
+        return None
+    ratio = -float(S_c @ S_j) / norm
+    C, omega = hb.split(z)
+    C = np.array(C)
+    C[c], C[model.d + c] = ratio * C[j], ratio * C[model.d + j]
+    fixed = np.zeros(model.n_states, dtype=bool)
+    fixed[[j, model.d + j, c, model.d + c, model.iq, model.iqd]] = True
+    return with_linear_response(problem, hb.join(C, omega), omega_s, fixed)
+
+
 @dataclass(frozen=True)
 class LockInSeed:
     """A periodic orbit carried from one mode basis to another (nondimensional): its
@@ -301,12 +334,14 @@ BACKBONE_LADDERS = tuple(tuple(0.3 * 1.35 ** (k + off) for k in range(20))
                          for off in BACKBONE_LADDER_OFFSETS)
 BACKBONE_FORCING = BACKBONE_LADDERS[0]
 #: the forms of a backbone guess: "rest" the other beam modes at rest
-#: (:func:`lock_in_orbit_guess`; every start), "linear" in their linear response
-#: (:func:`with_linear_response`; at the coincidence, where "rest" gave no stable orbit,
-#: before a time integration). Aster 570 band, 164 modes, every ladder at the coincidence:
-#: "rest" reached a stable orbit on 136 modes at x_s = 1.465 m and 129 at 0.5 m, "linear"
-#: on 146 and 132, each on some the other missed; together on 157 and 141
-BACKBONE_GUESSES = ("rest", "linear")
+#: (:func:`lock_in_orbit_guess`; every start); at the coincidence, where "rest" gave no
+#: stable orbit, before a time integration: "linear" the other modes in their linear
+#: response (:func:`with_linear_response`), "node+1" and "node-1" mode j + 1 or j - 1
+#: moving with mode j so that the dampers stand still (:func:`with_node_partner`). Aster
+#: 570 band, 164 modes, every ladder at the coincidence: "rest" reached a stable orbit on
+#: 136 modes at x_s = 1.465 m and 129 at 0.5 m, "linear" on 146 and 132, each on some the
+#: other missed; together on 157 and 141
+BACKBONE_GUESSES = ("rest", "linear", "node+1", "node-1")
 #: fixed-point iterations of the response frequency of a backbone seed
 BACKBONE_ITERATIONS = 3
 #: Newton iterations of a backbone seed's correction at fixed omega_s
