@@ -61,3 +61,66 @@ def test_hopf_scan_equals_the_per_pair_loop_and_finds_crossings(which):
         nearest = lam[np.argmin(np.abs(lam - 1j * h.omega))]
         assert abs(nearest.real) < 1e-8 * abs(nearest)
     assert len(found) >= 2  # (each of these models has its lock-in and wake Hopf points)
+
+
+def _aster_full_basis(N=40):
+    """The Aster 570 study (configs/aster570_350m_damper.yaml) in the full basis 1..N over
+    1.012-1.022 m/s, and its search window."""
+    from conductor_cli.engine.families import search_window
+    from conductor_cli.study.schema import parse_study, read_yaml
+
+    config = Path(__file__).resolve().parent.parent / "configs" / "aster570_350m_damper.yaml"
+    data, _ = read_yaml(config)
+    data["model"]["beam_modes"] = N
+    data["continuation"]["wind_speed"] = [1.012, 1.022]
+    case = parse_study(data, file=config.name).case()
+    return ConductorModel(case.params), case.omega_s_range, search_window(case.omega_s_range)
+
+
+@pytest.mark.parametrize("which", ["default 40 modes", "two dampers 32 modes", "aster 40"])
+def test_certified_scan_finds_the_hopf_points_of_the_scan_of_every_grid_point(which):
+    """find_hopf_points with the crossing-free intervals skipped against the same scan of
+    every grid point: the same Hopf points (the same numbers: the same eigenvalue problems
+    where a crossing was not excluded), over models of 68-90 states."""
+    if which == "aster 40":
+        model, (lo, hi), (wlo, whi) = _aster_full_basis()
+        parts = [(lo, hi), (wlo, lo), (hi, whi)]
+    else:
+        extra = {} if which.startswith("default") else {
+            "dampers": [{"xi_s": 0.08}, {"xi_s": 0.9}]}
+        model = ConductorModel(ModelParams.from_dict(
+            {"beam_modes": 40 if which.startswith("default") else 32, **extra}))
+        parts = [(250.0, 500.0), (125.0, 250.0), (500.0, 1000.0)]
+    assert model.n_states >= hopf.CERTIFIED_SCAN_STATES
+    total = 0
+    for part in parts:
+        fast = hopf.find_hopf_points(model, part, certify=True)
+        dense = hopf.find_hopf_points(model, part, certify=False)
+        assert [h.omega_s for h in fast] == [h.omega_s for h in dense]
+        assert [h.omega for h in fast] == [h.omega for h in dense]
+        total += len(dense)
+    if which != "aster 40":
+        assert total >= 2  # the lock-in and wake Hopf points are among them
+
+
+def test_crossing_free_intervals_hold_no_crossing_and_exclude_most_of_a_quiet_range():
+    """Each interval the Gershgorin test calls free has no eigenvalue of the trivial
+    Jacobian changing the sign of its real part at 5 points inside it (a finer grid than
+    the scan's); the intervals around the default 40-mode model's Hopf points are not free;
+    and the test is not empty: the Aster range 1.012-1.022 m/s, where the trivial state
+    has no Hopf point, is nearly all excluded."""
+    model = ConductorModel(ModelParams.from_dict({"beam_modes": 40}))
+    grid = np.linspace(250.0, 500.0, 301)
+    free = hopf.crossing_free_intervals(model, grid)
+    assert free.any()
+    for h in hopf.find_hopf_points(model, (250.0, 500.0), certify=False):
+        k = int(np.searchsorted(grid, h.omega_s)) - 1
+        assert not free[k], h.omega_s
+    rng = np.random.default_rng(3)
+    for k in rng.choice(np.flatnonzero(free), size=min(12, int(free.sum())), replace=False):
+        inner = np.linspace(grid[k], grid[k + 1], 5)
+        lam = np.linalg.eigvals(model.trivial_jacobians(inner))
+        unstable = (lam.real > 0).sum(axis=1)
+        assert np.all(unstable == unstable[0]), (k, unstable)
+    aster, (lo, hi), _ = _aster_full_basis()
+    assert hopf.crossing_free_intervals(aster, np.linspace(lo, hi, 301)).mean() > 0.9

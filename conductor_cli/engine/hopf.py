@@ -4,6 +4,13 @@ The trivial state w = v = q = 0 is an equilibrium for every omega_s. Its lineari
 A(omega_s) = df/dx(0; omega_s) has complex pairs lambda = sigma +- i omega; a Hopf point is an
 omega_s where sigma of one pair changes sign. Scanned on a grid, then located by Brent's
 method on sigma of the pair nearest the crossing (|sigma| tolerance ~1e-12 relative).
+
+From CERTIFIED_SCAN_STATES states the grid intervals where no eigenvalue can reach the
+imaginary axis are excluded first (:func:`crossing_free_intervals`, Gershgorin discs of
+A(omega_s) in the eigenbasis of A at a reference omega_s; docs/continuation.md, "The Hopf
+scan"), and the eigenvalues are computed only at the ends of the other intervals: the same
+crossings as the scan of every grid point, for a few eigendecompositions instead of one
+eigenvalue problem per grid point.
 """
 
 from __future__ import annotations
@@ -38,17 +45,164 @@ def _sorted_eigenvalues(A: np.ndarray) -> np.ndarray:
     return np.take_along_axis(lam, np.argsort(lam.imag, axis=-1), axis=-1)
 
 
+#: states from which find_hopf_points excludes intervals by crossing_free_intervals (below,
+#: one batched eigenvalue call for the whole grid is cheaper than the eigendecompositions)
+CERTIFIED_SCAN_STATES = 64
+#: a block of grid intervals this short, or one where a reference excluded fewer intervals,
+#: gets the eigenvalues at every grid point instead of another reference
+CERTIFIED_MIN_BLOCK = 6
+#: a block at least this long whose reference excluded no interval is split in two halves
+#: with references of their own; a shorter block's runs left on either side of its
+#: reference get references of their own only when it excluded CERTIFIED_MIN_GAIN
+#: intervals (a reference costs about five eigenvalue problems at 410 states)
+CERTIFIED_SPLIT_BLOCK = 48
+CERTIFIED_MIN_GAIN = 8
+
+
+def trivial_jacobian_terms(model: ConductorModel, omega_s: np.ndarray
+                           ) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """A(omega_s) = A_0 + sum_m c_m(omega_s) B_m at x = 0 (:meth:`ConductorModel.
+    trivial_jacobians`): the coefficients c (len(omega_s), 4) = (f_L, 2 mu + 2 alpha f_L /
+    omega_s, omega_s^2, omega_s) and the constant matrices B_m as (rows, columns) factors
+    or a block: B_0 = M^-1 e_j in the w' rows of the q column, B_1 = -M^-1 in the (w', w')
+    block, B_2 = -e_{q'} e_q^T, B_3 = e_{q'} (G C_L0^2 e_{q'} + F e_{w'_j})^T. Each c_m is
+    monotone in omega_s > 0 (f_L constant or ~ omega_s^2, :meth:`ConductorModel.lift`)."""
+    p = model.params
+    ws = np.asarray(omega_s, dtype=float)
+    f_L = np.broadcast_to(model.lift(ws)[0], ws.shape)
+    coeffs = np.stack([f_L, 2.0 * p.mu + f_L * 2.0 * p.alpha / ws, ws**2, ws], axis=-1)
+    n = model.n_states
+    col_q, row_q = np.zeros(n), np.zeros(n)
+    col_q[model.iwd] = model.inv_mass_ww[:, model.j]
+    row_q[model.iq] = 1.0
+    e_qd = np.zeros(n)
+    e_qd[model.iqd] = 1.0
+    row_w = np.zeros(n)
+    row_w[model.iqd] = p.G * p.C_L0**2
+    row_w[model.d + model.j] = p.F
+    return coeffs, ((col_q, row_q), -model.inv_mass_ww, (-e_qd, row_q), (e_qd, row_w))
+
+
+def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.ndarray:
+    """Per interval [grid_ws[k], grid_ws[k+1]], True where no eigenvalue of the trivial
+    Jacobian A(omega_s) lies on the imaginary axis for any omega_s in it (so no Hopf point).
+
+    In the eigenbasis A(w_r) X = X Lambda of a reference w_r (A balanced, D^-1 A D by
+    powers of 2, as every B_m), Y ~ X^-1,
+    Y A(w) X = Lambda + F_0 + sum_m dc_m(w) Y B_m X (trivial_jacobian_terms), dc_m = c_m(w)
+    - c_m(w_r), F_0 = Y A(w_r) X - Lambda the decomposition's rounding. Gershgorin: each
+    eigenvalue of A(w) lies in a disc about lambda_i + sum_m dc_m (Y B_m X)_ii of radius
+    R_i = sum_k |F_0|_ik + sum_m |dc_m| sum_(k != i) |Y B_m X|_ik (+ the inverse's error,
+    d/(1-d) ||Y A X||_inf with d = ||Y X - I||_inf). On an interval dc_m lies between its
+    values at the ends (c_m monotone), which bounds the centre's real part and the radius;
+    the interval is free where every disc stays off the axis. A reference at the middle of
+    a block of intervals; the blocks left on either side get references of their own, down
+    to CERTIFIED_MIN_BLOCK intervals, while the references pay (CERTIFIED_MIN_GAIN and
+    CERTIFIED_SPLIT_BLOCK). False everywhere where this cannot apply (omega_s <= 0,
+    complex parameters, a defective reference)."""
+    grid_ws = np.asarray(grid_ws, dtype=float)
+    free = np.zeros(max(grid_ws.size - 1, 0), dtype=bool)
+    if free.size == 0 or grid_ws.min() <= 0.0 or model.dtype is complex:
+        return free
+    coeffs, terms = trivial_jacobian_terms(model, grid_ws)
+    blocks = [(0, free.size)]
+    while blocks:
+        a, b = blocks.pop()
+        if b - a < CERTIFIED_MIN_BLOCK:
+            continue
+        r = (a + b) // 2
+        ok = _free_about(model, grid_ws[r], coeffs[a:b + 1] - coeffs[r], terms)
+        gained = 0 if ok is None else int(ok.sum())
+        if gained == 0:
+            if b - a >= CERTIFIED_SPLIT_BLOCK:  # (an eigenvalue near the axis at w_r)
+                blocks += [(a, r), (r, b)]
+            continue
+        free[a:b] |= ok
+        if gained < CERTIFIED_MIN_GAIN and b - a < CERTIFIED_SPLIT_BLOCK:
+            continue  # the spectrum moves too fast here for a reference to pay
+        # the runs of intervals left on either side of the reference
+        edges = np.flatnonzero(np.diff(np.concatenate([[False], ~ok, [False]]).astype(int)))
+        blocks += [(a + s, a + e) for s, e in zip(edges[::2], edges[1::2], strict=True)]
+    return free
+
+
+def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
+    """crossing_free_intervals over one block: ``dc`` (n_points, 4) the coefficient changes
+    from the reference at the block's grid points; per interval True if free, None when the
+    reference's eigenvector matrix is too ill-conditioned to say anything."""
+    from scipy.linalg import matrix_balance
+
+    A = model.trivial_jacobians([omega_r])[0]
+    # a diagonal similarity D^-1 A D by powers of 2 (exact; LAPACK gebal): the states'
+    # scales differ by ~1e12 (w against w', q against q'), and the rounding bound below
+    # is only as tight as the matrix is balanced
+    _, (scale, _) = matrix_balance(A, permute=False, separate=True)
+    A = A * scale[None, :] / scale[:, None]
+    lam, X = np.linalg.eig(A)
+    try:
+        Y = np.linalg.inv(X)
+    except np.linalg.LinAlgError:
+        return None
+    n = lam.size
+    eps = np.finfo(float).eps
+    absY, absX = np.abs(Y), np.abs(X)
+    F0 = Y @ (A @ X)
+    F0[np.diag_indices(n)] -= lam
+    # the products' own rounding, n eps |Y| |A| |X|, on top of F_0's rows
+    R0 = np.abs(F0).sum(axis=1) + n * eps * (absY @ (np.abs(A) @ absX)).sum(axis=1)
+    delta = float(np.abs(Y @ X - np.eye(n)).sum(axis=1).max()) + n * eps * float(
+        (absY @ absX).sum(axis=1).max())
+    if not delta < 0.1:
+        return None
+    grow = 1.0 + 4.0 * n * eps
+    off, shift = [], []  # per term: off-diagonal row sums of |Y B_m X|, Re of its diagonal
+    for term in terms:  # each B_m balanced as A, D^-1 B_m D
+        if isinstance(term, tuple):  # a rank-one term: (Y col) (row X)
+            col, row = term
+            u, v = Y @ (col / scale), (row * scale) @ X
+            diag = u * v
+            off.append((np.abs(u) * float(np.abs(v).sum()) - np.abs(diag)) * grow)
+        else:  # the (w', w') block
+            s_w = scale[model.iwd]
+            B = Y[:, model.iwd] @ ((term * s_w[None, :] / s_w[:, None]) @ X[model.iwd, :])
+            diag = np.diagonal(B).copy()
+            off.append((np.abs(B).sum(axis=1) - np.abs(diag)) * grow)
+        shift.append(diag.real)
+    off, shift = np.stack(off, axis=1), np.stack(shift, axis=1)  # (n, 4)
+    # per interval, the coefficient changes at its two ends (the extremes: c_m monotone)
+    ends = np.stack([dc[:-1], dc[1:]], axis=1)  # (n_intervals, 2, 4)
+    C = np.abs(ends).max(axis=1)
+    R = R0[None, :] + C @ off.T + 4.0 * n * eps * (np.abs(ends).max(axis=1)
+                                                 @ np.abs(shift).T)  # (n_intervals, n)
+    moved = ends[:, :, None, :] * shift[None, None, :, :]  # (n_intervals, 2, n, 4)
+    low = lam.real + moved.min(axis=1).sum(axis=-1)  # the centre's real part, its range
+    high = lam.real + moved.max(axis=1).sum(axis=-1)
+    norm = float(np.abs(lam).max()) + (C @ np.abs(shift).T).max(axis=1) + R.max(axis=1)
+    R = R + (delta / (1.0 - delta) * norm)[:, None]
+    return np.all((low > R) | (high < -R), axis=1)
+
+
 def find_hopf_points(
-    model: ConductorModel, omega_s_range: tuple[float, float], grid: int = 301
+    model: ConductorModel, omega_s_range: tuple[float, float], grid: int = 301,
+    certify: bool | None = None,
 ) -> list[HopfPoint]:
-    """All Hopf points of the trivial state with omega_s in the range, in increasing omega_s."""
+    """All Hopf points of the trivial state with omega_s in the range, in increasing omega_s:
+    a sign change of the real part of a pair between grid points, matched one to one by
+    nearest eigenvalue. ``certify`` (default: from CERTIFIED_SCAN_STATES states) skips the
+    intervals :func:`crossing_free_intervals` excludes; False computes every grid point."""
+    if certify is None:
+        certify = model.n_states >= CERTIFIED_SCAN_STATES
     from scipy.optimize import brentq  # lazily: scipy.optimize costs ~0.1 s to import
 
     lo, hi = omega_s_range
     grid_ws = np.linspace(lo, hi, grid)
-    pairs = [_upper(row) for row in _sorted_eigenvalues(model.trivial_jacobians(grid_ws))]
+    check = ~crossing_free_intervals(model, grid_ws) if certify else np.ones(grid - 1, bool)
+    at = np.union1d(np.nonzero(check)[0], np.nonzero(check)[0] + 1)
+    pairs = dict(zip(at.tolist(), (_upper(row) for row in
+                                   _sorted_eigenvalues(model.trivial_jacobians(grid_ws[at]))),
+                     strict=True)) if at.size else {}
     found = []
-    for k in range(grid - 1):
+    for k in np.nonzero(check)[0].tolist():
         a, b = pairs[k], pairs[k + 1]
         if len(a) == 0 or len(b) == 0:
             continue
