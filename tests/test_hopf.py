@@ -108,7 +108,7 @@ def test_crossing_free_intervals_hold_no_crossing_and_exclude_most_of_a_quiet_ra
     Jacobian changing the sign of its real part at 5 points inside it (a finer grid than
     the scan's); the intervals around the default 40-mode model's Hopf points are not free;
     and the test is not empty: the Aster range 1.012-1.022 m/s, where the trivial state
-    has no Hopf point, is nearly all excluded."""
+    has no Hopf point, is nearly all excluded, and most of the part above it."""
     model = ConductorModel(ModelParams.from_dict({"beam_modes": 40}))
     grid = np.linspace(250.0, 500.0, 301)
     free = hopf.crossing_free_intervals(model, grid)
@@ -122,5 +122,8 @@ def test_crossing_free_intervals_hold_no_crossing_and_exclude_most_of_a_quiet_ra
         lam = np.linalg.eigvals(model.trivial_jacobians(inner))
         unstable = (lam.real > 0).sum(axis=1)
         assert np.all(unstable == unstable[0]), (k, unstable)
-    aster, (lo, hi), _ = _aster_full_basis()
+    aster, (lo, hi), (_, whi) = _aster_full_basis()
     assert hopf.crossing_free_intervals(aster, np.linspace(lo, hi, 301)).mean() > 0.9
+    # above the range the wake pair sweeps across the beam modes: the block of the wake
+    # pair and its partners (HOPF_BLOCK) keeps most of it excluded (measured 295 of 300)
+    assert hopf.crossing_free_intervals(aster, np.linspace(hi, whi, 301)).mean() > 0.8

@@ -597,3 +597,54 @@ def test_a_problem_whose_plain_split_keeps_failing_takes_the_monodromy_at_once(m
         reduced.floquet(z, ws)
     assert tried[after + 2] is True and tried[after + 3:] == [True] * (len(tried) - after - 3)
     assert len(tried) > after + 3
+
+
+def test_a_core_hint_starts_from_a_nearby_orbits_core_with_the_same_multipliers(monkeypatch):
+    """``core_hint`` (the core exponents of an earlier result) makes the first core the one
+    the earlier orbit grew to: fewer rounds, the same multipliers (against the monodromy);
+    PeriodicOrbitProblem.floquet passes each orbit's core to the next. Forced on the 8-mode
+    lock-in orbit: the plain split off (PLAIN_MAX_CORE = 0) and ratio_tol = 1e-4, where its
+    core grows from 4 to 8 exponents in two rounds."""
+    import conductor_cli.engine.problem as problem_module
+    import conductor_cli.engine.reduced_floquet as rf
+
+    problem, orbits = _orbits(8)
+    z, ws = orbits[0]
+    monkeypatch.setattr(rf, "PLAIN_MAX_CORE", 0)
+    rounds: list[int] = []
+    split = rf._split
+
+    def logged(lam, M, terms, core, *args, **kwargs):
+        rounds.append(int(core.sum()))
+        return split(lam, M, terms, core, *args, **kwargs)
+
+    monkeypatch.setattr(rf, "_split", logged)
+    cold = reduced_floquet(problem.hb, z, ws, ratio_tol=1e-4)
+    cold_rounds, rounds[:] = list(rounds), []
+    warm = reduced_floquet(problem.hb, z, ws, ratio_tol=1e-4, core_hint=cold.core_exponents)
+    assert cold_rounds == [4, 8] and rounds == [8]
+    assert cold.converged and warm.converged and len(warm.core_exponents) == 8
+    mono = problem.monodromy_floquet(z, ws).multipliers
+    for mu in mono[np.abs(mono) > 0.9]:
+        assert np.min(np.abs(cold.multipliers - mu)) < 1e-8
+        assert np.min(np.abs(warm.multipliers - mu)) < 1e-8
+    # a hint beyond the core's limit is not taken
+    lam = np.linalg.eigvals(averaged_jacobian(problem.hb, problem.hb.split(z)[0], ws))
+    first = np.zeros(lam.size, dtype=bool)
+    first[:2] = True
+    assert np.array_equal(rf.hinted_core(lam, first, cold.core_exponents, 4), first)
+    assert rf.hinted_core(lam, first, cold.core_exponents, 20).sum() >= 8
+    # the problem passes each orbit's core to the next
+    monkeypatch.setattr(problem_module, "FLOQUET_CORE_MIN_STATES", 0)
+    original = problem_module.reduced_floquet
+    monkeypatch.setattr(problem_module, "reduced_floquet",
+                        lambda *a, **k: original(*a, **k, ratio_tol=1e-4))
+    reduced = PeriodicOrbitProblem(problem.model, SolverSettings(stability="reduced"))
+    rounds[:] = []
+    first_call = reduced.floquet(z, ws)
+    assert rounds == [4, 8]
+    rounds[:] = []
+    second_call = reduced.floquet(z, ws)
+    assert rounds == [8]
+    assert np.max(np.abs(np.sort_complex(first_call.multipliers)
+                         - np.sort_complex(second_call.multipliers))) < 1e-9

@@ -57,6 +57,9 @@ CERTIFIED_MIN_BLOCK = 6
 #: intervals (a reference costs about five eigenvalue problems at 410 states)
 CERTIFIED_SPLIT_BLOCK = 48
 CERTIFIED_MIN_GAIN = 8
+#: the eigenvalues crossing_free_intervals diagonalises exactly per interval (the wake pair
+#: and the pair it mixes with most)
+HOPF_BLOCK = 4
 
 
 def trivial_jacobian_terms(model: ConductorModel, omega_s: np.ndarray
@@ -129,7 +132,15 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
 def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
     """crossing_free_intervals over one block: ``dc`` (n_points, 4) the coefficient changes
     from the reference at the block's grid points; per interval True if free, None when the
-    reference's eigenvector matrix is too ill-conditioned to say anything."""
+    reference's eigenvector matrix is too ill-conditioned to say anything.
+
+    The HOPF_BLOCK eigenvalues whose discs grow fastest relative to their distance from the
+    axis (the wake pair and the pairs it mixes with, which move with omega_s at first order)
+    are treated as a block S: at each interval's left end the block T_SS of the matrix in
+    the reference eigenbasis is diagonalised exactly (T_SS = V Lambda' V^-1, a 4 x 4), and
+    the discs are those of D^-1 diag(V^-1, I) T diag(V, I) D, D = diag(t on S, 1 on the
+    others) for some t > 0 (the block's many small couplings to the others weigh 1/t, the
+    others' to the block t)."""
     from scipy.linalg import matrix_balance
 
     A = model.trivial_jacobians([omega_r])[0]
@@ -155,31 +166,84 @@ def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
     if not delta < 0.1:
         return None
     grow = 1.0 + 4.0 * n * eps
-    off, shift = [], []  # per term: off-diagonal row sums of |Y B_m X|, Re of its diagonal
-    for term in terms:  # each B_m balanced as A, D^-1 B_m D
+    full = []  # Y B_m X (n, n) of each term, balanced as A (D^-1 B_m D)
+    for term in terms:
         if isinstance(term, tuple):  # a rank-one term: (Y col) (row X)
             col, row = term
-            u, v = Y @ (col / scale), (row * scale) @ X
-            diag = u * v
-            off.append((np.abs(u) * float(np.abs(v).sum()) - np.abs(diag)) * grow)
+            full.append(np.outer(Y @ (col / scale), (row * scale) @ X))
         else:  # the (w', w') block
             s_w = scale[model.iwd]
-            B = Y[:, model.iwd] @ ((term * s_w[None, :] / s_w[:, None]) @ X[model.iwd, :])
-            diag = np.diagonal(B).copy()
-            off.append((np.abs(B).sum(axis=1) - np.abs(diag)) * grow)
-        shift.append(diag.real)
-    off, shift = np.stack(off, axis=1), np.stack(shift, axis=1)  # (n, 4)
-    # per interval, the coefficient changes at its two ends (the extremes: c_m monotone)
+            full.append(Y[:, model.iwd] @ ((term * s_w[None, :] / s_w[:, None])
+                                           @ X[model.iwd, :]))
+    absF = [np.abs(F) * grow for F in full]
+    shift = np.stack([np.diagonal(F).real for F in full], axis=1)  # (n, 4)
+    diag_abs = np.stack([np.abs(np.diagonal(F)) for F in full], axis=1)
+    # the block S: the fastest-growing discs against their distance from the axis
+    step = np.abs(dc[1:] - dc[:-1]).max(axis=0)  # the largest change over one interval
+    rate = sum(step[m] * (absF[m].sum(axis=1) - diag_abs[:, m]) for m in range(4))
+    k_block = min(HOPF_BLOCK, n)
+    S = np.sort(np.argsort(-rate / np.maximum(np.abs(lam.real), 1e-300),
+                           kind="stable")[:k_block])
+    in_S = np.zeros(n, dtype=bool)
+    in_S[S] = True
+    Rm = ~in_S
+    # per term: the others' rows over the others' columns (off the diagonal) and over S;
+    # the block's rows over the others
+    off_R = np.stack([(a[:, Rm].sum(axis=1) - np.where(Rm, np.diagonal(a), 0.0))
+                      for a in absF], axis=1)  # (n, 4)
+    col_S = np.stack([a[:, S].sum(axis=1) for a in absF], axis=1)  # (n, 4)
+    row_SR = np.stack([a[np.ix_(S, Rm)].sum(axis=1) for a in absF], axis=1)  # (|S|, 4)
+    row_SR0 = np.abs(F0[np.ix_(S, Rm)]).sum(axis=1) + (R0 - np.abs(F0).sum(axis=1))[S]
+    F_SS = np.stack([F[np.ix_(S, S)] for F in full])  # (4, |S|, |S|)
+    # per interval: the coefficient changes from the reference at its two ends (the
+    # extremes: c_m monotone) and over the interval itself
     ends = np.stack([dc[:-1], dc[1:]], axis=1)  # (n_intervals, 2, 4)
-    C = np.abs(ends).max(axis=1)
-    R = R0[None, :] + C @ off.T + 4.0 * n * eps * (np.abs(ends).max(axis=1)
-                                                 @ np.abs(shift).T)  # (n_intervals, n)
+    C = np.abs(ends).max(axis=1)  # (n_intervals, 4)
+    E = np.abs(dc[1:] - dc[:-1])  # (n_intervals, 4)
+    # the block at each interval's left end, diagonalised
+    T_SS = (np.diag(lam[S]) + F0[np.ix_(S, S)])[None] + np.einsum("km,mab->kab", dc[:-1],
+                                                                 F_SS)
+    lam_S, V = np.linalg.eig(T_SS)
+    try:
+        W = np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        return None
+    resid = W @ T_SS @ V
+    resid[:, np.arange(S.size), np.arange(S.size)] -= lam_S
+    G = np.abs(np.einsum("kab,mbc,kcd->kmad", W, F_SS, V))  # (n_intervals, 4, |S|, |S|)
+    v_rows = np.abs(V).sum(axis=2).max(axis=1)  # (n_intervals,)
+    kappa = (np.maximum(1.0, np.abs(W).sum(axis=2).max(axis=1))
+             * np.maximum(1.0, v_rows))
+    # the others' rows: centre from the reference; radius over the others, and over S
+    # (through V) times t
     moved = ends[:, :, None, :] * shift[None, None, :, :]  # (n_intervals, 2, n, 4)
-    low = lam.real + moved.min(axis=1).sum(axis=-1)  # the centre's real part, its range
+    low = lam.real + moved.min(axis=1).sum(axis=-1)
     high = lam.real + moved.max(axis=1).sum(axis=-1)
-    norm = float(np.abs(lam).max()) + (C @ np.abs(shift).T).max(axis=1) + R.max(axis=1)
-    R = R + (delta / (1.0 - delta) * norm)[:, None]
-    return np.all((low > R) | (high < -R), axis=1)
+    fixed_other = (R0[None, :] * np.maximum(1.0, v_rows)[:, None] + C @ off_R.T
+                   + 4.0 * n * eps * (C @ np.abs(shift).T))  # (n_intervals, n)
+    to_S = v_rows[:, None] * (C @ col_S.T)  # (n_intervals, n)
+    # the block's rows: centre from its own eigenvalues at the left end; radius within the
+    # block, and over the others divided by t
+    G_diag = np.einsum("kmaa->kma", G)  # (n_intervals, 4, |S|)
+    G_off = G.sum(axis=3) - G_diag
+    move_S = np.einsum("km,kma->ka", E, G_diag)
+    fixed_S = np.einsum("km,kma->ka", E, G_off) + np.abs(resid).sum(axis=2)
+    from_S = np.einsum("kab,kb->ka", np.abs(W), row_SR0[None, :] + C @ row_SR.T)
+    low_S, high_S = lam_S.real - move_S, lam_S.real + move_S
+    norm = (float(np.abs(lam).max()) + (C @ np.abs(shift).T).max(axis=1)
+            + (fixed_other + to_S).max(axis=1) + (fixed_S + from_S).max(axis=1))
+    margin = kappa * delta / (1.0 - delta) * norm  # (n_intervals,)
+    # Gershgorin after the similarity diag(t on S, 1): the others' discs need
+    # t < (d_r - fixed_r) / to_S_r, the block's t > from_S_s / (d_s - fixed_s), d the
+    # distance of each centre's range from the axis; free where such a t exists
+    d_other = np.maximum(low, -high)[:, Rm] - fixed_other[:, Rm] - margin[:, None]
+    d_S = np.maximum(low_S, -high_S) - fixed_S - margin[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_high = np.where(to_S[:, Rm] > 0, d_other / to_S[:, Rm], np.inf).min(axis=1)
+        t_low = np.where(from_S > 0, from_S / d_S, 0.0).max(axis=1)
+    ok = (np.all(d_other > 0, axis=1) & np.all(d_S > 0, axis=1) & (t_low < t_high)
+          & np.isfinite(t_low) & np.all(np.isfinite(fixed_S + from_S), axis=1))
+    return ok
 
 
 def find_hopf_points(

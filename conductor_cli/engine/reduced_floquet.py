@@ -119,6 +119,9 @@ class ReducedFloquetResult(FloquetResult):
                      ``pair_error`` of the unit circle (at a fold)
     trivial_deviation  for a 'trace' pair, how far its product puts the trivial member off 1
                      (the ``trivial_multiplier_error`` reported)
+    core_exponents   the averaged exponents of the Floquet core that resolved the orbit
+                     (None from the plain split or unresolved): the next orbit's
+                     ``core_hint``
     """
 
     core: np.ndarray | None = None
@@ -130,6 +133,7 @@ class ReducedFloquetResult(FloquetResult):
     pair_error: float = 0.0
     fold_pair: str = ""
     trivial_deviation: float = 0.0
+    core_exponents: np.ndarray | None = None  # the resolving core's averaged exponents
 
     @property
     def trivial_multiplier_error(self) -> float:
@@ -634,16 +638,37 @@ def _assembled(mu_core, core_trivial: int, mu_other, **fields) -> ReducedFloquet
                                 core=is_core[order], **fields)
 
 
+def hinted_core(lam: np.ndarray, core: np.ndarray, hint: np.ndarray | None,
+                limit: int) -> np.ndarray:
+    """The first core ``core`` with, for each exponent of ``hint`` (the core exponents of a
+    nearby orbit), the nearest exponent of ``lam`` (each taken once), closed under
+    conjugation; ``core`` itself when there is no hint or the result exceeds ``limit``."""
+    if hint is None or len(hint) == 0:
+        return core
+    out = core.copy()
+    free = np.ones(lam.size, dtype=bool)
+    for h in hint:
+        dist = np.where(free, np.abs(lam - h), np.inf)
+        k = int(np.argmin(dist))
+        out[k], free[k] = True, False
+    out = conjugate_closure(lam, out)
+    return out if out.sum() <= limit else core
+
+
 def reduced_floquet(
     hb: HarmonicBalance, z: np.ndarray, omega_s: float, steps: int = 256,
     ratio_tol: float = 1e-2, estimate_tol: float = 1e-7, max_core: int | None = None,
     max_rounds: int = 6, floquet_core: bool = True, half_wave: bool = False,
+    core_hint: np.ndarray | None = None,
 ) -> ReducedFloquetResult:
     """Floquet multipliers of the orbit z at omega_s by the method of the module docstring;
     ``floquet_core=False`` stops after the plain split (unresolved when it does not
     converge: for small systems whose monodromy costs less than the Floquet core's rounds).
     ``half_wave``: at a half-wave symmetric orbit the Jacobian's harmonics are only the even
-    ones (engine/half_wave.py), and only those are formed and summed."""
+    ones (engine/half_wave.py), and only those are formed and summed. ``core_hint``: the
+    ``core_exponents`` of a nearby orbit's result; the first core holds the exponents
+    nearest them (:func:`hinted_core`), so that a core grown over several rounds there is
+    not grown again from the start (the certificate is the same for any core)."""
     C, omega = hb.split(z)
     period = 2.0 * np.pi / omega
     lam, V = np.linalg.eig(averaged_jacobian(hb, C, omega_s))
@@ -663,6 +688,8 @@ def reduced_floquet(
                           MAX_CORE if max_core is None else max_core)
     if plain is not None:
         return plain
+    core = hinted_core(lam, core, core_hint, core_limit)
+    tried = loose_core = core
     split = loose = None
     for _ in range(max_rounds if floquet_core else 0):
         if core.sum() > core_limit:
@@ -670,13 +697,16 @@ def reduced_floquet(
             break
         split = _split(lam, M, pairs, core, omega, steps, flow_all[core], ratio_tol,
                        estimate_tol)
+        tried = core
         if not split.add.any():
             break
-        loose = split if split.loose else loose
+        if split.loose:
+            loose, loose_core = split, core
         core = conjugate_closure(lam, core | split.add)
     resolved = split is not None and not split.add.any()
     if not resolved and loose is not None:
         split, resolved = loose, True  # the core can grow no more: the fold pair looser
+        tried = loose_core
     if not resolved:
         # not resolved: the averaged exponents, flagged (the caller takes another method)
         mu_core = np.exp(lam[core] * period)
@@ -696,4 +726,5 @@ def reduced_floquet(
     return _assembled(mu_core, core_trivial, mu_other, converged=bool(converged),
                       coupling_error=coupling, predicted_error=predicted, paired=paired,
                       split=how, pair_error=fold.error, fold_pair=fold.mode,
-                      stability_decided=fold.decided, trivial_deviation=fold.deviation)
+                      stability_decided=fold.decided, trivial_deviation=fold.deviation,
+                      core_exponents=lam[tried] if resolved else None)
