@@ -60,6 +60,8 @@ CERTIFIED_MIN_GAIN = 8
 #: the eigenvalues crossing_free_intervals diagonalises exactly per interval (the wake pair
 #: and the pair it mixes with most)
 HOPF_BLOCK = 4
+#: the largest scaling t (and 1 / t) between that block and the other eigenvalues
+CERTIFIED_MAX_SCALE = 1e6
 
 
 def trivial_jacobian_terms(model: ConductorModel, omega_s: np.ndarray
@@ -221,7 +223,8 @@ def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
     high = lam.real + moved.max(axis=1).sum(axis=-1)
     fixed_other = (R0[None, :] * np.maximum(1.0, v_rows)[:, None] + C @ off_R.T
                    + 4.0 * n * eps * (C @ np.abs(shift).T))  # (n_intervals, n)
-    to_S = v_rows[:, None] * (C @ col_S.T)  # (n_intervals, n)
+    col_S0 = np.abs(F0[:, S]).sum(axis=1)  # F_0's part in the block's columns, scaled by t
+    to_S = v_rows[:, None] * (col_S0[None, :] + C @ col_S.T)  # (n_intervals, n)
     # the block's rows: centre from its own eigenvalues at the left end; radius within the
     # block, and over the others divided by t
     G_diag = np.einsum("kmaa->kma", G)  # (n_intervals, 4, |S|)
@@ -232,7 +235,9 @@ def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
     low_S, high_S = lam_S.real - move_S, lam_S.real + move_S
     norm = (float(np.abs(lam).max()) + (C @ np.abs(shift).T).max(axis=1)
             + (fixed_other + to_S).max(axis=1) + (fixed_S + from_S).max(axis=1))
-    margin = kappa * delta / (1.0 - delta) * norm  # (n_intervals,)
+    # the inverse's error through both similarities, diag(V, I) and D (t within
+    # [1 / CERTIFIED_MAX_SCALE, CERTIFIED_MAX_SCALE])
+    margin = CERTIFIED_MAX_SCALE * kappa * delta / (1.0 - delta) * norm  # (n_intervals,)
     # Gershgorin after the similarity diag(t on S, 1): the others' discs need
     # t < (d_r - fixed_r) / to_S_r, the block's t > from_S_s / (d_s - fixed_s), d the
     # distance of each centre's range from the axis; free where such a t exists
@@ -241,6 +246,8 @@ def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
     with np.errstate(divide="ignore", invalid="ignore"):
         t_high = np.where(to_S[:, Rm] > 0, d_other / to_S[:, Rm], np.inf).min(axis=1)
         t_low = np.where(from_S > 0, from_S / d_S, 0.0).max(axis=1)
+    t_low = np.maximum(t_low, 1.0 / CERTIFIED_MAX_SCALE)
+    t_high = np.minimum(t_high, CERTIFIED_MAX_SCALE)
     ok = (np.all(d_other > 0, axis=1) & np.all(d_S > 0, axis=1) & (t_low < t_high)
           & np.isfinite(t_low) & np.all(np.isfinite(fixed_S + from_S), axis=1))
     return ok
