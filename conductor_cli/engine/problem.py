@@ -299,7 +299,7 @@ class PeriodicOrbitProblem:
                                                    self.settings.half_wave)
         self.stability = stability_method_for(self.settings.stability, self.model)
         self._split_failures = self._split_skipped = 0  # (floquet: _tries_plain_split)
-        self._core_hint = None  # the last orbit's Floquet core (floquet: reduced_floquet)
+        self._core_hint = None  # the last resolving Floquet core (floquet: reduced_floquet)
         ns, K = self.hb.n_states, self.hb.K
         ref = self.omega_ref or 2.0 * np.pi
         w_state = np.ones(ns)
@@ -515,9 +515,9 @@ class PeriodicOrbitProblem:
         else the monodromy. Without the core, a problem whose plain split failed at
         SPLIT_SKIP_AFTER orbits in a row takes the monodromy (their fallback) at once, and
         tries the split again at every SPLIT_RETRY-th orbit (:meth:`_tries_plain_split`).
-        With the core, each orbit's first core holds the exponents nearest the last orbit's
-        core (``core_hint``; along a branch the core a fold needs grows over several rounds,
-        and would again at each point)."""
+        With the core, each orbit's first core holds the exponents nearest the core that
+        resolved the last orbit (``core_hint``; along a branch the core a fold needs grows
+        over several rounds, and would again at each point)."""
         if self.stability == "reduced":
             core = self.model.n_states >= FLOQUET_CORE_MIN_STATES
             if not core and not self._tries_plain_split():
@@ -528,7 +528,7 @@ class PeriodicOrbitProblem:
                                      core_hint=self._core_hint)
             if core:
                 self._core_hint = result.core_exponents
-            if not core:
+            else:
                 self._split_failures = 0 if result.converged else self._split_failures + 1
             if result.converged:
                 return result
