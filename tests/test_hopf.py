@@ -77,6 +77,40 @@ def _aster_full_basis(N=40):
     return ConductorModel(case.params), case.omega_s_range, search_window(case.omega_s_range)
 
 
+@pytest.mark.parametrize("which", ["default", "two dampers", "aster 100 window", "aster 30"])
+def test_trivial_jacobian_terms_are_the_omega_s_dependence_of_the_trivial_jacobians(which):
+    """A(w) - A(w_r) = sum_m (c_m(w) - c_m(w_r)) B_m (ConductorModel.trivial_jacobian_terms)
+    against trivial_jacobians itself, to rounding, on models with in-span masses, two
+    dampers, the self-damping law, the lift's wind-speed scaling and residual modes; and the
+    coefficients are monotone between the grid points (what the exclusion test relies on)."""
+    if which == "aster 100 window":
+        model, (lo, hi) = _aster_mode_100()
+    elif which == "aster 30":
+        model, (lo, hi), _ = _aster_full_basis(30)
+    else:
+        extra = {} if which == "default" else {
+            "dampers": [{"xi_s": 0.08, "alpha_1": 0.02}, {"xi_s": 0.9}]}
+        model = ConductorModel(ModelParams.from_dict({"beam_modes": 6, **extra}))
+        lo, hi = 250.0, 500.0
+    ws = np.linspace(lo, hi, 7)
+    A = model.trivial_jacobians(ws)
+    coeffs, terms = model.trivial_jacobian_terms(ws)
+    B = []
+    for term in terms:
+        if isinstance(term, tuple):
+            B.append(np.outer(*term))
+        else:
+            full = np.zeros_like(A[0])
+            full[model.iwd, model.iwd] = term
+            B.append(full)
+    for k in range(1, ws.size):
+        change = A[k] - A[0]
+        rebuilt = sum((coeffs[k, m] - coeffs[0, m]) * B[m] for m in range(4))
+        assert np.abs(change).max() > 0
+        assert np.abs(rebuilt - change).max() <= 1e-12 * np.abs(A[k]).max()
+    assert all(np.all(np.diff(c) >= 0) or np.all(np.diff(c) <= 0) for c in coeffs.T)
+
+
 @pytest.mark.parametrize("which", ["default 40 modes", "two dampers 32 modes", "aster 40"])
 def test_certified_scan_finds_the_hopf_points_of_the_scan_of_every_grid_point(which):
     """find_hopf_points with the crossing-free intervals skipped against the same scan of

@@ -74,13 +74,12 @@ from conductor_cli.engine.lock_in import (
     BACKBONE_NEWTON_ITERATIONS,
     SEED_FORCING,
     LockInSeed,
+    guess_in_form,
     lock_in_orbit_guess,
     lock_in_response_frequency,
     lock_in_seed,
     lock_in_starts,
     seed_guess,
-    with_linear_response,
-    with_node_partner,
 )
 from conductor_cli.engine.problem import OrbitPoint, PeriodicOrbitProblem
 from conductor_cli.engine.progress import Progress
@@ -927,8 +926,8 @@ class _FamilySearch:
         """The distinct orbits at the fixed shedding frequency omega_s reached from the
         backbone guesses: for each amplitude A = B / |F| of ``ladder``, the guess of
         :func:`lock_in.lock_in_orbit_guess` at the response frequency of
-        :func:`lock_in.lock_in_response_frequency` (``form`` "linear": the other states in
-        their linear response, :func:`lock_in.with_linear_response`), corrected by Newton
+        :func:`lock_in.lock_in_response_frequency`, in the guess form ``form``
+        (:func:`lock_in.guess_in_form`), corrected by Newton
         at fixed omega_s (amplitude free). Kept: converged, lock-in amplitude above 1e-6
         (not the trivial state) and not within 1e-6 relative of an orbit already kept (or
         of ``known``). Stable ones first; with the seed amplitude A. ``first_stable``: the
@@ -943,8 +942,8 @@ class _FamilySearch:
             omega, wake = lock_in_response_frequency(problem, omega_s, amplitude, omega_d)
             z = None if omega is None else lock_in_orbit_guess(problem, omega_s, amplitude,
                                                                 omega, wake)
-            if z is not None and form != "rest":
-                z = self._guess_in_form(z, omega_s, form)
+            if z is not None:
+                z = guess_in_form(problem, z, omega_s, form)
             if z is None:
                 continue
             z, ok, _ = problem.correct_fixed(z, omega_s, BACKBONE_NEWTON_ITERATIONS,
@@ -961,17 +960,6 @@ class _FamilySearch:
                 break
         return sorted(found, key=lambda s: not (s[0].floquet is not None
                                                 and s[0].floquet.stable))
-
-    def _guess_in_form(self, z: np.ndarray, omega_s: float, form: str) -> np.ndarray | None:
-        """The backbone guess z (other modes at rest) in the guess form ``form`` of
-        lock_in.BACKBONE_GUESSES."""
-        problem = self.problem
-        if form == "linear":
-            return with_linear_response(problem, z, omega_s)
-        if form in ("node+1", "node-1"):
-            j = int(problem.model.mode_numbers[problem.model.j])
-            return with_node_partner(problem, z, omega_s, j + (1 if form == "node+1" else -1))
-        raise ValueError(f"unknown backbone guess form {form!r}")
 
     def _seed_abandon(self, found: Sequence[tuple[OrbitPoint, float]]):
         """The backbone seeds' Newton stop (:meth:`PeriodicOrbitProblem.correct_fixed`): an

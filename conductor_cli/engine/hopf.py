@@ -64,39 +64,15 @@ HOPF_BLOCK = 4
 CERTIFIED_MAX_SCALE = 1e6
 
 
-def trivial_jacobian_terms(model: ConductorModel, omega_s: np.ndarray
-                           ) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
-    """A(omega_s) = A_0 + sum_m c_m(omega_s) B_m at x = 0 (:meth:`ConductorModel.
-    trivial_jacobians`): the coefficients c (len(omega_s), 4) = (f_L, 2 mu + 2 alpha f_L /
-    omega_s, omega_s^2, omega_s) and the constant matrices B_m as (rows, columns) factors
-    or a block: B_0 = M^-1 e_j in the w' rows of the q column, B_1 = -M^-1 in the (w', w')
-    block, B_2 = -e_{q'} e_q^T, B_3 = e_{q'} (G C_L0^2 e_{q'} + F e_{w'_j})^T. Each c_m is
-    monotone in omega_s > 0 (f_L constant or ~ omega_s^2, :meth:`ConductorModel.lift`)."""
-    p = model.params
-    ws = np.asarray(omega_s, dtype=float)
-    f_L = np.broadcast_to(model.lift(ws)[0], ws.shape)
-    coeffs = np.stack([f_L, 2.0 * p.mu + f_L * 2.0 * p.alpha / ws, ws**2, ws], axis=-1)
-    n = model.n_states
-    col_q, row_q = np.zeros(n), np.zeros(n)
-    col_q[model.iwd] = model.inv_mass_ww[:, model.j]
-    row_q[model.iq] = 1.0
-    e_qd = np.zeros(n)
-    e_qd[model.iqd] = 1.0
-    row_w = np.zeros(n)
-    row_w[model.iqd] = p.G * p.C_L0**2
-    row_w[model.d + model.j] = p.F
-    return coeffs, ((col_q, row_q), -model.inv_mass_ww, (-e_qd, row_q), (e_qd, row_w))
-
-
 def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.ndarray:
     """Per interval [grid_ws[k], grid_ws[k+1]], True where no eigenvalue of the trivial
     Jacobian A(omega_s) lies on the imaginary axis for any omega_s in it (so no Hopf point).
 
     In the eigenbasis A(w_r) X = X Lambda of a reference w_r (A balanced, D^-1 A D by
     powers of 2, as every B_m), Y ~ X^-1,
-    Y A(w) X = Lambda + F_0 + sum_m dc_m(w) Y B_m X (trivial_jacobian_terms), dc_m = c_m(w)
-    - c_m(w_r), F_0 = Y A(w_r) X - Lambda the decomposition's rounding. Gershgorin: each
-    eigenvalue of A(w) lies in a disc about lambda_i + sum_m dc_m (Y B_m X)_ii of radius
+    Y A(w) X = Lambda + F_0 + sum_m dc_m(w) Y B_m X (ConductorModel.trivial_jacobian_terms),
+    dc_m = c_m(w) - c_m(w_r), F_0 = Y A(w_r) X - Lambda the decomposition's rounding.
+    Gershgorin: each eigenvalue of A(w) lies in a disc about lambda_i + sum_m dc_m (Y B_m X)_ii of radius
     R_i = sum_k |F_0|_ik + sum_m |dc_m| sum_(k != i) |Y B_m X|_ik (+ the inverse's error,
     d/(1-d) ||Y A X||_inf with d = ||Y X - I||_inf). On an interval dc_m lies between its
     values at the ends (c_m monotone), which bounds the centre's real part and the radius;
@@ -109,7 +85,7 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
     free = np.zeros(max(grid_ws.size - 1, 0), dtype=bool)
     if free.size == 0 or grid_ws.min() <= 0.0 or model.dtype is complex:
         return free
-    coeffs, terms = trivial_jacobian_terms(model, grid_ws)
+    coeffs, terms = model.trivial_jacobian_terms(grid_ws)
     blocks = [(0, free.size)]
     while blocks:
         a, b = blocks.pop()

@@ -342,6 +342,23 @@ BACKBONE_FORCING = BACKBONE_LADDERS[0]
 #: 136 modes at x_s = 1.465 m and 129 at 0.5 m, "linear" on 146 and 132, each on some the
 #: other missed; together on 157 and 141
 BACKBONE_GUESSES = ("rest", "linear", "node+1", "node-1")
+
+
+def guess_in_form(problem, z: np.ndarray, omega_s: float, form: str) -> np.ndarray | None:
+    """The backbone guess ``z`` of :func:`lock_in_orbit_guess` (the other modes at rest) in
+    the guess form ``form`` of BACKBONE_GUESSES: unchanged ("rest"), with the other states
+    in their linear response ("linear"), with mode j + 1 or j - 1 as node partner
+    ("node+1", "node-1"). None as those functions."""
+    if form == "rest":
+        return z
+    if form == "linear":
+        return with_linear_response(problem, z, omega_s)
+    if form in ("node+1", "node-1"):
+        j = int(problem.model.mode_numbers[problem.model.j])
+        return with_node_partner(problem, z, omega_s, j + (1 if form == "node+1" else -1))
+    raise ValueError(f"unknown backbone guess form {form!r}; allowed: {BACKBONE_GUESSES}")
+
+
 #: fixed-point iterations of the response frequency of a backbone seed
 BACKBONE_ITERATIONS = 3
 #: Newton iterations of a backbone seed's correction at fixed omega_s

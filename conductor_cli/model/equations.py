@@ -394,6 +394,29 @@ class ConductorModel:
         out[:, self.iqd, d + self.j] = ws * p.F
         return out
 
+    def trivial_jacobian_terms(self, omega_s) -> tuple[np.ndarray, tuple]:
+        """The omega_s-dependence of :meth:`trivial_jacobians` as four scalar coefficients
+        times constant matrices, A(omega_s) = A_0 + sum_m c_m(omega_s) B_m: the
+        coefficients c (len(omega_s), 4) = (f_L, 2 mu + 2 alpha f_L / omega_s, omega_s^2,
+        omega_s) and B_m as (column, row) rank-one factors or a (w', w') block: B_0 = M^-1
+        e_j in the w' rows of the q column (the lift), B_1 = -M^-1 (the damping of the w'
+        rows), B_2 = -e_q' e_q^T, B_3 = e_q' (G C_L0^2 e_q' + F e_w'j)^T (the wake row).
+        Each c_m is monotone in omega_s > 0 (f_L constant or ~ omega_s^2, :meth:`lift`).
+        For the Hopf scan's exclusion test (engine/hopf.py); a test holds it to
+        :meth:`trivial_jacobians`."""
+        p = self.params
+        ws = np.asarray(omega_s, dtype=float)
+        f_L = np.broadcast_to(self.lift(ws)[0], ws.shape)
+        coeffs = np.stack([f_L, 2.0 * p.mu + f_L * 2.0 * p.alpha / ws, ws**2, ws], axis=-1)
+        n = self.n_states
+        col_q, row_q, e_qd, row_w = (np.zeros(n) for _ in range(4))
+        col_q[self.iwd] = self.inv_mass_ww[:, self.j]
+        row_q[self.iq] = 1.0
+        e_qd[self.iqd] = 1.0
+        row_w[self.iqd] = p.G * p.C_L0**2
+        row_w[self.d + self.j] = p.F
+        return coeffs, ((col_q, row_q), -self.inv_mass_ww, (-e_qd, row_q), (e_qd, row_w))
+
     def rhs_omega_s_derivative(self, x: np.ndarray, omega_s: float) -> np.ndarray:
         """df/d(omega_s) at fixed x, same shape as x (complex for complex input)."""
         p = self.params
