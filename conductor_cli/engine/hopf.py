@@ -68,19 +68,18 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
     """Per interval [grid_ws[k], grid_ws[k+1]], True where no eigenvalue of the trivial
     Jacobian A(omega_s) lies on the imaginary axis for any omega_s in it (so no Hopf point).
 
-    In the eigenbasis A(w_r) X = X Lambda of a reference w_r (A balanced, D^-1 A D by
-    powers of 2, as every B_m), Y ~ X^-1,
-    Y A(w) X = Lambda + F_0 + sum_m dc_m(w) Y B_m X (ConductorModel.trivial_jacobian_terms),
-    dc_m = c_m(w) - c_m(w_r), F_0 = Y A(w_r) X - Lambda the decomposition's rounding.
-    Gershgorin: each eigenvalue of A(w) lies in a disc about lambda_i + sum_m dc_m (Y B_m X)_ii of radius
-    R_i = sum_k |F_0|_ik + sum_m |dc_m| sum_(k != i) |Y B_m X|_ik (+ the inverse's error,
-    d/(1-d) ||Y A X||_inf with d = ||Y X - I||_inf). On an interval dc_m lies between its
-    values at the ends (c_m monotone), which bounds the centre's real part and the radius;
-    the interval is free where every disc stays off the axis. A reference at the middle of
-    a block of intervals; the blocks left on either side get references of their own, down
-    to CERTIFIED_MIN_BLOCK intervals, while the references pay (CERTIFIED_MIN_GAIN and
-    CERTIFIED_SPLIT_BLOCK). False everywhere where this cannot apply (omega_s <= 0,
-    complex parameters, a defective reference)."""
+    In the eigenbasis A(w_r) X = X Lambda of a reference w_r (A balanced, D^-1 A D by powers
+    of 2, as every B_m), Y ~ X^-1, Y A(w) X = Lambda + F_0 + sum_m dc_m(w) Y B_m X
+    (ConductorModel.trivial_jacobian_terms), dc_m = c_m(w) - c_m(w_r), F_0 = Y A(w_r) X -
+    Lambda the decomposition's rounding. Gershgorin: each eigenvalue of A(w) lies in a disc
+    about lambda_i + sum_m dc_m (Y B_m X)_ii of radius R_i = sum_k |F_0|_ik + sum_m |dc_m|
+    sum_(k != i) |Y B_m X|_ik (+ the inverse's error, d/(1-d) ||Y A X||_inf with d = ||Y X -
+    I||_inf). On an interval dc_m lies between its values at the ends (c_m monotone), which
+    bounds the centre's real part and the radius; the interval is free where every disc
+    stays off the axis. A reference at the middle of a block of intervals; the blocks left
+    on either side get references of their own, down to CERTIFIED_MIN_BLOCK intervals, while
+    the references pay (CERTIFIED_MIN_GAIN and CERTIFIED_SPLIT_BLOCK). False everywhere
+    where this cannot apply (omega_s <= 0, complex parameters, a defective reference)."""
     grid_ws = np.asarray(grid_ws, dtype=float)
     free = np.zeros(max(grid_ws.size - 1, 0), dtype=bool)
     if free.size == 0 or grid_ws.min() <= 0.0 or model.dtype is complex:
