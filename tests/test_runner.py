@@ -515,3 +515,49 @@ def test_plotting_warm_up_finishes_before_an_interrupt(monkeypatch):
     with terminate_as_interrupt(), pytest.raises(Terminated):
         runner._prepare_plotting()
     assert done == [True]
+
+
+def _frames_for_concat():
+    """Point frames with the value kinds a branches CSV holds (floats to the format's last
+    digit, NaN, ints, bools, text with a comma and a quote, an empty bifurcation)."""
+    def frame(xi, n, shift):
+        return pd.DataFrame({"xi_s": [xi] * n, "branch": list(range(n)),
+                             "omega": [float("nan") if k == 1 else 1e12 * (k + shift)
+                                       for k in range(n)],
+                             "amplitude": [1.0 / 3.0 + shift * k for k in range(n)],
+                             "stable": [k % 2 == 0 for k in range(n)],
+                             "bifurcation": ["" if k else 'fold, "a"' for k in range(n)]})
+    return [frame(0.05, 3, 0.1), frame(0.1, 0, 0.0), frame(0.15, 4, 1e-9)]
+
+
+def test_combined_csv_from_the_point_texts_equals_the_combined_table_formatted(monkeypatch):
+    """branches.csv is assembled from the points' own CSV texts when their columns and dtypes
+    agree (no formatting of the combined table), the same text as formatting it; points of
+    other dtypes (ints in one, floats with NaN in the other) format the combined table."""
+    from conductor_cli.study import outputs
+
+    study = small_study()
+    frames = _frames_for_concat()
+    texts = [cio.csv_text(f) for f in frames]
+    expected = cio.csv_text(outputs.combine(study, frames))
+    formatted = []
+    monkeypatch.setattr(outputs, "csv_text", lambda df: formatted.append(len(df))
+                        or cio.csv_text(df))
+    combined = outputs.combine(study, frames)
+    assert outputs.combined_csv_text(combined, frames, texts) == expected
+    assert formatted == []  # from the texts
+    assert outputs.combined_csv_text(combined, frames, None) == expected
+    assert formatted == [7]
+    # (an int of 11 digits reads back as is, as a float to the format's 10 digits)
+    other = [frames[0].assign(branch=[12345678901, 1, 2]),
+             frames[2].assign(branch=[0.5, float("nan"), 2.0, 3.0])]
+    other_texts = [cio.csv_text(f) for f in other]
+    combined = outputs.combine(study, other)
+    assert outputs.combined_csv_text(combined, other, other_texts) == cio.csv_text(combined)
+    assert formatted == [7, 7]
+    # the same point texts in another column order are not what the combined table has
+    swapped = [f[["xi_s", "amplitude", "branch", "stable", "omega", "bifurcation"]]
+               for f in frames]
+    combined = outputs.combine(study, swapped)
+    text = outputs.combined_csv_text(combined, swapped, [cio.csv_text(f) for f in swapped])
+    assert text == cio.csv_text(combined)

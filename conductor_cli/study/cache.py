@@ -66,8 +66,9 @@ def previous_jobs(manifest: Any, path: Path, warn: Warn) -> dict[str, dict[str, 
 
 
 def cached_frame(old: Mapping[str, Any] | None, digest: str, csv_path: Path,
-                 warn: Warn) -> pd.DataFrame | None:
-    """The previous result of a job if it can be trusted (see the module docs), else None."""
+                 warn: Warn) -> tuple[pd.DataFrame, str] | None:
+    """The previous result of a job if it can be trusted (see the module docs): its frame
+    and the CSV's text; else None."""
     if not old or old.get("hash") != digest or old.get("status") not in REUSABLE_STATUSES:
         return None
     name = csv_path.name
@@ -99,4 +100,4 @@ def cached_frame(old: Mapping[str, Any] | None, digest: str, csv_path: Path,
     if len(frame) != old.get("points"):
         warn(f"{name}: {len(frame)} rows, the manifest says {old.get('points')}; recomputing")
         return None
-    return frame
+    return frame, data.decode("utf-8")

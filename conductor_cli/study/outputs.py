@@ -56,11 +56,12 @@ def point_frame(study: Study, index: int, data: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index(drop=True)
 
 
-def write_table(path: Path, frame: pd.DataFrame) -> dict[str, Any]:
-    """Write ``frame`` as a deterministic CSV; return its content record (sha256, rows)."""
-    data = csv_text(frame).encode("utf-8")
-    write_text(path, data.decode("utf-8"))
-    return content_record(data, rows=len(frame))
+def write_table(path: Path, frame: pd.DataFrame, text: str | None = None) -> dict[str, Any]:
+    """Write ``frame`` as a deterministic CSV (``text``: its csv_text, if made already);
+    return its content record (sha256, rows)."""
+    text = csv_text(frame) if text is None else text
+    write_text(path, text)
+    return content_record(text.encode("utf-8"), rows=len(frame))
 
 
 def combine(study: Study, frames: list[pd.DataFrame]) -> pd.DataFrame:
@@ -75,6 +76,26 @@ def combine(study: Study, frames: list[pd.DataFrame]) -> pd.DataFrame:
     cols = axis_before_omega_s(keys + [c for c in BRANCH_COLUMNS if c in df.columns] + extra,
                                study.axis)
     return df.loc[:, cols]
+
+
+def combined_csv_text(combined: pd.DataFrame, frames: list[pd.DataFrame],
+                      texts: list[str] | None) -> str:
+    """``csv_text(combined)`` for ``combined = combine(study, frames)``, from the points' own
+    CSV texts where that is the same text: every non-empty frame with the combined table's
+    columns, in its order, and the same dtype per column (pd.concat then keeps every dtype,
+    and the CSV formats each value on its own: the combined body is the points' bodies one
+    after another). Otherwise, and without ``texts``, the combined table is formatted."""
+    parts = [(f, t) for f, t in zip(frames, texts or [None] * len(frames), strict=True)
+             if len(f)]
+    if not parts or any(t is None for _, t in parts):
+        return csv_text(combined)
+    cols = list(combined.columns)
+    dtypes = [combined[c].dtype for c in cols]
+    for frame, _ in parts:
+        if list(frame.columns) != cols or list(frame.dtypes) != dtypes:
+            return csv_text(combined)
+    header = parts[0][1].partition("\n")[0]
+    return "\n".join([header] + [t.partition("\n")[2].rstrip("\n") for _, t in parts]) + "\n"
 
 
 def axis_before_omega_s(cols: list[str], axis: str) -> list[str]:
@@ -101,12 +122,14 @@ class OutputContext:
     entries: list[dict[str, Any]] = field(default_factory=list)
     paths: list[Path] = field(default_factory=list)
     combined_text: str = ""
+    # each frame's CSV text as written (the point CSVs), when the runner has them
+    texts: list[str] | None = None
 
 
 def branches_csv(ctx: OutputContext) -> None:
     """``branches.csv``: every finished point's rows, swept keys in front."""
     combined = combine(ctx.study, ctx.frames)
-    ctx.combined_text = csv_text(combined)
+    ctx.combined_text = combined_csv_text(combined, ctx.frames, ctx.texts)
     path = ctx.out_dir / BRANCHES_CSV
     data = ctx.combined_text.encode("utf-8")
     write_text(path, ctx.combined_text)

@@ -57,7 +57,7 @@ from conductor_cli.study.backends import (
 )
 from conductor_cli.study.cache import cached_frame, job_hash, previous_jobs
 from conductor_cli.study.errors import UserInputError
-from conductor_cli.study.io import read_json, write_json
+from conductor_cli.study.io import csv_text, read_json, write_json
 from conductor_cli.study.lock import locked_directory, remove_temp_files
 from conductor_cli.study.outputs import (
     BRANCHES_CSV,
@@ -175,6 +175,7 @@ class _Run:
         self.specs = [job_spec(study, i) for i in range(len(study.points))]
         self.warnings: list[str] = []
         self.frames: dict[int, pd.DataFrame] = {}
+        self.texts: dict[int, str] = {}  # each finished point's CSV text, as written
         self.entries, self.todo = self._plan({} if force else previous_jobs(
             read_json(self.path), self.path, self._warn))
         self.done = 0
@@ -190,11 +191,11 @@ class _Run:
         for i in range(len(self.study.points)):
             entry = mf.job_entry(self.study, i, job_hash(self.specs[i]), self.specs[i])
             old = previous.get(entry["label"])
-            frame = cached_frame(old, entry["hash"], self.out_dir / entry["csv"], self._warn)
-            if frame is None:
+            cached = cached_frame(old, entry["hash"], self.out_dir / entry["csv"], self._warn)
+            if cached is None:
                 todo.append(i)
             else:
-                self.frames[i] = frame
+                self.frames[i], self.texts[i] = cached
                 mf.reuse(entry, old)
             entries.append(entry)
         return entries, todo
@@ -207,8 +208,9 @@ class _Run:
         if result["status"] == "ok":
             frame = point_frame(self.study, index, result["data"])
             self.frames[index] = frame
+            self.texts[index] = csv_text(frame)
             entry["points"] = int(len(frame))
-            entry["csv_sha256"] = write_table(csv_path, frame)["sha256"]
+            entry["csv_sha256"] = write_table(csv_path, frame, self.texts[index])["sha256"]
         elif csv_path.is_file():  # a stale result of other inputs must not look current
             csv_path.unlink()
         self.done += 1
@@ -224,7 +226,8 @@ class _Run:
         ok = [i for i, e in enumerate(self.entries) if e["status"] in ("ok", *NOT_OK_STATUSES)]
         ctx = write_outputs(OutputContext(self.study, self.out_dir,
                                           [self.frames[i] for i in ok], plot=plot,
-                                          entries=self.entries))
+                                          entries=self.entries,
+                                          texts=[self.texts[i] for i in ok]))
         for i in ok:
             entry = self.entries[i]
             ctx.files[entry["csv"]] = {"sha256": entry.get("csv_sha256"),
