@@ -4,6 +4,7 @@
     .venv/bin/python bench/structured.py solve      # linear algebra per Newton step vs N
     .venv/bin/python bench/structured.py point      # corrector+tangent and stability per point
     .venv/bin/python bench/structured.py branches   # dense vs structured families, N = 16, 32
+        [--stability auto] [--bifurcation-tol 1e-9]  # (located points to a finer tolerance)
     .venv/bin/python bench/structured.py baseline --ref COMMIT   # N = 1 families vs COMMIT
     .venv/bin/python bench/structured.py studies --ref COMMIT    # the paper studies vs COMMIT
     .venv/bin/python bench/structured.py branch     # default families, stability auto, N 16..200
@@ -209,11 +210,13 @@ def cmd_branches(a):
         runs, secs = {}, {}
         for name, stability in (("dense", "monodromy"), ("structured", a.stability)):
             t0 = time.perf_counter()
+            extra = {} if a.bifurcation_tol is None else {"bifurcation_tol": a.bifurcation_tol}
             runs[name] = compute_families(Case(ModelParams(beam_modes=N), (300.0, 450.0),
                                                SolverSettings(linear_solver=name,
-                                                              stability=stability)))
+                                                              stability=stability, **extra)))
             secs[name] = time.perf_counter() - t0
-        out = {"N": N, "seconds": secs, "structured_stability": a.stability, "branches": []}
+        out = {"N": N, "seconds": secs, "structured_stability": a.stability,
+               "bifurcation_tol": a.bifurcation_tol, "branches": []}
         for d, s in zip(runs["dense"], runs["structured"], strict=True):
             b = {"family": d.family, "points": [len(d.data), len(s.data)],
                  "bifurcations_equal": list(d.data["bifurcation"]) == list(s.data["bifurcation"]),
@@ -233,6 +236,8 @@ def cmd_branches(a):
         print(f"[branches] N={N} seconds {secs}", flush=True)
         rows.append(out)
     suffix = "" if a.stability == "monodromy" else f"_{a.stability}"
+    if a.bifurcation_tol is not None:
+        suffix += f"_tol{a.bifurcation_tol:g}"
     save("structured_branches" + suffix, {"machine": machine_info(), "rows": rows})
 
 
@@ -544,6 +549,8 @@ def main(argv=None):
     p = sub.add_parser("branches")
     p.add_argument("--modes", type=int, nargs="+", default=[16, 32])
     p.add_argument("--stability", default="monodromy")
+    p.add_argument("--bifurcation-tol", type=float, default=None,
+                   help="both runs' bifurcation_tol (default: the settings' default)")
     p = sub.add_parser("baseline")
     p.add_argument("--ref", required=True)
     p.add_argument("--repeats", type=int, default=5)

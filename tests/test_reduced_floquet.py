@@ -648,3 +648,32 @@ def test_a_core_hint_starts_from_a_nearby_orbits_core_with_the_same_multipliers(
     assert rounds == [8]
     assert np.max(np.abs(np.sort_complex(first_call.multipliers)
                          - np.sort_complex(second_call.multipliers))) < 1e-9
+
+
+def test_structured_and_reduced_branches_equal_the_dense_monodromy_to_1e_9():
+    """Issue 13's check at N = 8: with the located points converged (bifurcation_tol 1e-9,
+    finer than the comparison; at the default 1e-6 the dense run's own torus moves by 1.7e-9
+    relative when its tolerance is tightened, docs/performance.md section 6), the structured
+    solver with the reduced method gives the dense solver and monodromy's branches to 1e-9:
+    amplitude, period, omega_s at every point, the Hopf, torus and fold positions; the
+    stability column is equal point by point, and so is the stable flag off the boundary
+    (at a located torus the pair is on the unit circle to 1e-12, either way)."""
+    params = ModelParams(beam_modes=8)
+    runs = [compute_families(Case(params, (300.0, 450.0), SolverSettings(
+        linear_solver=solver, stability=method, bifurcation_tol=1e-9)))
+        for solver, method in (("dense", "monodromy"), ("structured", "auto"))]
+    assert len(runs[0]) == len(runs[1]) == 2
+    for a, b in zip(*runs, strict=True):
+        assert b.discretisation["floquet"].startswith("reduced")
+        assert len(a.data) == len(b.data)
+        for col in ("amplitude", "period", "omega_s"):
+            x, y = a.data[col].to_numpy(), b.data[col].to_numpy()
+            # (relative; the Hopf point's zero amplitude against 1e-12)
+            assert np.max(np.abs(x - y) / np.maximum(np.abs(x), 1e-12)) < 1e-9, (a.family, col)
+        assert list(a.data["stability"]) == list(b.data["stability"])
+        off = (a.data["stability"] != "boundary").to_numpy()
+        assert list(a.data["stable"][off]) == list(b.data["stable"][off])
+        assert [r.type for r in a.bifurcations] == [r.type for r in b.bifurcations]
+        assert {r.type for r in a.bifurcations} >= {"hopf", "torus"}
+        for ra, rb in zip(a.bifurcations, b.bifurcations, strict=True):
+            assert abs(ra.omega_s - rb.omega_s) <= 1e-9 * ra.omega_s, ra.type
