@@ -561,3 +561,40 @@ def test_combined_csv_from_the_point_texts_equals_the_combined_table_formatted(m
     combined = outputs.combine(study, swapped)
     text = outputs.combined_csv_text(combined, swapped, [cio.csv_text(f) for f in swapped])
     assert text == cio.csv_text(combined)
+
+
+_HEAP_PROBE = """
+import resource, sys
+from conductor_cli.study.heap import relax_fixed_trim_threshold
+relaxed = relax_fixed_trim_threshold() if sys.argv[1] == "relax" else False
+import numpy as np
+before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+for _ in range(200):
+    a = np.ones(2**18)  # 2 MiB, touched: a fresh mmap (512 page faults) if above the threshold
+    del a
+print(relaxed, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self").exists(), reason="glibc on Linux")
+def test_a_fixed_trim_threshold_is_relaxed_for_jobs():
+    """A process started with MALLOC_TRIM_THRESHOLD_ (as dask's nanny starts its workers)
+    maps and zeroes every 2 MiB temporary afresh (about 512 page faults each); after
+    relax_fixed_trim_threshold it reuses the heap (a few faults in all). Without the variable
+    nothing is changed."""
+    import os
+    import subprocess
+    import sys
+
+    def probe(mode, trim):
+        env = {k: v for k, v in os.environ.items() if k != "MALLOC_TRIM_THRESHOLD_"}
+        if trim:
+            env["MALLOC_TRIM_THRESHOLD_"] = "65536"
+        out = subprocess.run([sys.executable, "-c", _HEAP_PROBE, mode], env=env,
+                             capture_output=True, text=True, check=True).stdout.split()
+        return out[0] == "True", int(out[1])
+
+    fixed, relaxed, untouched = probe("no", True), probe("relax", True), probe("relax", False)
+    assert not fixed[0] and relaxed[0] and not untouched[0]
+    assert fixed[1] > 50_000  # 200 fresh mappings of 512 pages
+    assert relaxed[1] < 5_000
