@@ -576,7 +576,7 @@ print(relaxed, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
 """
 
 
-@pytest.mark.skipif(not Path("/proc/self").exists(), reason="glibc on Linux")
+@pytest.mark.skipif(__import__("platform").libc_ver()[0] != "glibc", reason="glibc's malloc")
 def test_a_fixed_trim_threshold_is_relaxed_for_jobs():
     """A process started with MALLOC_TRIM_THRESHOLD_ (as dask's nanny starts its workers)
     maps and zeroes every 2 MiB temporary afresh (about 512 page faults each); after
