@@ -195,6 +195,9 @@ def main() -> None:
     ap.add_argument("--summary-only", action="store_true",
                     help="print the table and the summary of the results file, compute nothing")
     args = ap.parse_args()
+    from conductor_cli.study.heap import set_heap_for_numerics
+
+    set_heap_for_numerics()  # the C heap as the CLI and its jobs have it (study/heap.py)
     RESIDUAL["value"] = args.residual == "on"
     if args.summary_only:
         saved = json.loads(Path(args.out).read_text())

@@ -290,8 +290,11 @@ def groups_cmd(
 def main() -> None:  # pragma: no cover - console entry point
     from threadpoolctl import threadpool_limits
 
+    from conductor_cli.study.heap import set_heap_for_numerics
+
     # small dense systems: single-threaded BLAS is faster (see families.compute_families)
     threadpool_limits(limits=1)
+    set_heap_for_numerics()  # (before the fork pool, which inherits it)
     global _FAST_EXIT
     _FAST_EXIT = True
     try:

@@ -565,23 +565,23 @@ def test_combined_csv_from_the_point_texts_equals_the_combined_table_formatted(m
 
 _HEAP_PROBE = """
 import resource, sys
-from conductor_cli.study.heap import relax_fixed_trim_threshold
-relaxed = relax_fixed_trim_threshold() if sys.argv[1] == "relax" else False
+from conductor_cli.study.heap import set_heap_for_numerics
+done = set_heap_for_numerics() if sys.argv[1] == "set" else False
 import numpy as np
 before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
 for _ in range(200):
     a = np.ones(2**18)  # 2 MiB, touched: a fresh mmap (512 page faults) if above the threshold
     del a
-print(relaxed, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+print(done, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
 """
 
 
 @pytest.mark.skipif(__import__("platform").libc_ver()[0] != "glibc", reason="glibc's malloc")
-def test_a_fixed_trim_threshold_is_relaxed_for_jobs():
+def test_the_heap_keeps_large_temporaries_for_jobs():
     """A process started with MALLOC_TRIM_THRESHOLD_ (as dask's nanny starts its workers)
     maps and zeroes every 2 MiB temporary afresh (about 512 page faults each); after
-    relax_fixed_trim_threshold it reuses the heap (a few faults in all). Without the variable
-    nothing is changed."""
+    set_heap_for_numerics it reuses the heap (a few faults in all), with the variable or
+    without."""
     import os
     import subprocess
     import sys
@@ -594,7 +594,7 @@ def test_a_fixed_trim_threshold_is_relaxed_for_jobs():
                              capture_output=True, text=True, check=True).stdout.split()
         return out[0] == "True", int(out[1])
 
-    fixed, relaxed, untouched = probe("no", True), probe("relax", True), probe("relax", False)
-    assert not fixed[0] and relaxed[0] and not untouched[0]
+    fixed, after, plain = probe("no", True), probe("set", True), probe("set", False)
+    assert not fixed[0] and after[0] and plain[0]
     assert fixed[1] > 50_000  # 200 fresh mappings of 512 pages
-    assert relaxed[1] < 5_000
+    assert after[1] < 5_000 and plain[1] < 5_000

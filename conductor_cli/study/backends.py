@@ -359,12 +359,12 @@ def warm_pool(backend: str, jobs: int, total: int) -> None:
 
 
 def _local_job(job, index, spec, compute, on_progress):
-    """One job in this process (in-process, joblib's pools, a dask worker): the C heap set
-    for numerics first where the process was started with a fixed trim threshold (dask's
-    workers: study/heap.py)."""
-    from conductor_cli.study.heap import relax_fixed_trim_threshold
+    """One job in this process (in-process, joblib's pools, a dask worker), the C heap set
+    for numerics first (study/heap.py; a dask worker starts with a fixed small trim
+    threshold)."""
+    from conductor_cli.study.heap import set_heap_for_numerics
 
-    relax_fixed_trim_threshold()
+    set_heap_for_numerics()
     progress = Throttled(index, on_progress) if on_progress is not None else None
     return index, job(spec, compute, progress)
 
