@@ -16,8 +16,8 @@ for this package's jobs (docs/performance.md Sec. 8q):
   took twice the fork pool's CPU.
 * A 200-mode branch (410 states) works on stacks of tens of MiB (the Floquet core's time
   parts, the Magnus steps): with the default rule its heap grows and is trimmed again and
-  again, 18.4 s of system time in a 141.8 s branch; with the thresholds below 3.9 s, and
-  122.7 s in all.
+  again, 18.4 s of system time in a 141.8 s branch; with the thresholds below 4.2 s of
+  system time, and 116.1 s and 127.0 s in all in two runs.
 
 :func:`set_heap_for_numerics` sets the mmap threshold to its largest value (32 MiB: larger
 blocks are mapped whatever the setting) and the trim threshold to 1 GiB, once per process:
