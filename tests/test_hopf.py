@@ -161,3 +161,41 @@ def test_crossing_free_intervals_hold_no_crossing_and_exclude_most_of_a_quiet_ra
     # above the range the wake pair sweeps across the beam modes: the block of the wake
     # pair and its partners (HOPF_BLOCK) keeps most of it excluded (measured 295 of 300)
     assert hopf.crossing_free_intervals(aster, np.linspace(hi, whi, 301)).mean() > 0.8
+
+
+def test_interval_parts_exclude_what_one_part_cannot_and_hold_no_crossing(monkeypatch):
+    """Below the Aster range, [lo/2, lo], the block's own discs over a whole grid step reach
+    the axis: each interval tested in parts excludes far more (measured 219 of 300 with the
+    two parts of 92 states against 155 with one), and every interval called free still has
+    the same number of unstable eigenvalues at 5 points inside it."""
+    aster, (lo, _), (wlo, _) = _aster_full_basis()
+    grid = np.linspace(wlo, lo, 301)
+    free = hopf.crossing_free_intervals(aster, grid)
+    assert aster.n_states // hopf.CERTIFIED_STATES_PER_PART >= 2
+    assert free.mean() > 0.65
+    rng = np.random.default_rng(5)
+    for k in rng.choice(np.flatnonzero(free), size=12, replace=False):
+        lam = np.linalg.eigvals(aster.trivial_jacobians(np.linspace(grid[k], grid[k + 1], 5)))
+        unstable = (lam.real > 0).sum(axis=1)
+        assert np.all(unstable == unstable[0]), (k, unstable)
+    monkeypatch.setattr(hopf, "CERTIFIED_MAX_PARTS", 1)
+    monkeypatch.setattr(hopf, "CERTIFIED_STATES_PER_PART", aster.n_states + 1)
+    one_part = hopf.crossing_free_intervals(aster, grid)
+    assert one_part.mean() < 0.6  # (the references differ: parts count in the blocks)
+
+
+def test_an_interval_is_free_only_when_all_its_parts_are(monkeypatch):
+    """One grid interval, 350-364, of the default 40-mode model, which holds its Hopf point
+    at 362.74, in eight parts: the parts near the reference at its middle are free (measured
+    the first four), those by the crossing are not, and the interval is not free."""
+    model = ConductorModel(ModelParams.from_dict({"beam_modes": 40}))
+    monkeypatch.setattr(hopf, "CERTIFIED_STATES_PER_PART", 1)  # (q = CERTIFIED_MAX_PARTS)
+    q = hopf.CERTIFIED_MAX_PARTS
+    hopfs = hopf.find_hopf_points(model, (350.0, 364.0), certify=False)
+    assert len(hopfs) == 1 and 362.0 < hopfs[0].omega_s < 364.0
+    seen = []
+    free_about = hopf._free_about
+    monkeypatch.setattr(hopf, "_free_about", lambda *a: seen.append(free_about(*a)) or seen[-1])
+    assert not hopf.crossing_free_intervals(model, np.array([350.0, 364.0]))[0]
+    assert len(seen) == 1 and seen[0].shape == (q,)
+    assert seen[0][:2].all() and not seen[0][-1]

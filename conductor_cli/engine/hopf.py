@@ -48,20 +48,25 @@ def _sorted_eigenvalues(A: np.ndarray) -> np.ndarray:
 #: states from which find_hopf_points excludes intervals by crossing_free_intervals (below,
 #: one batched eigenvalue call for the whole grid is cheaper than the eigendecompositions)
 CERTIFIED_SCAN_STATES = 64
-#: a block of grid intervals this short, or one where a reference excluded fewer intervals,
-#: gets the eigenvalues at every grid point instead of another reference
+#: a block of interval parts (crossing_free_intervals) this short, or one where a reference
+#: excluded fewer parts, gets the eigenvalues at its grid points instead of another reference
 CERTIFIED_MIN_BLOCK = 6
 #: a block at least this long whose reference excluded no interval is split in two halves
 #: with references of their own; a shorter block's runs left on either side of its
 #: reference get references of their own only when it excluded CERTIFIED_MIN_GAIN
-#: intervals (a reference costs about five eigenvalue problems at 410 states)
+#: parts (a reference costs about two and a half eigenvalue problems at 410 states)
 CERTIFIED_SPLIT_BLOCK = 48
 CERTIFIED_MIN_GAIN = 8
-#: the eigenvalues crossing_free_intervals diagonalises exactly per interval (the wake pair
+#: the eigenvalues crossing_free_intervals diagonalises exactly per part (the wake pair
 #: and the pair it mixes with most)
 HOPF_BLOCK = 4
 #: the largest scaling t (and 1 / t) between that block and the other eigenvalues
 CERTIFIED_MAX_SCALE = 1e6
+#: each grid interval is tested as n_states // CERTIFIED_STATES_PER_PART parts (at least 2,
+#: at most CERTIFIED_MAX_PARTS): the block's discs grow with the change of the coefficients
+#: over one part, and a part costs O(n) where a reference costs O(n^3)
+CERTIFIED_STATES_PER_PART = 32
+CERTIFIED_MAX_PARTS = 8
 
 
 def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.ndarray:
@@ -76,22 +81,29 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
     sum_(k != i) |Y B_m X|_ik (+ the inverse's error, d/(1-d) ||Y A X||_inf with d = ||Y X -
     I||_inf). On an interval dc_m lies between its values at the ends (c_m monotone), which
     bounds the centre's real part and the radius; the interval is free where every disc
-    stays off the axis. A reference at the middle of a block of intervals; the blocks left
-    on either side get references of their own, down to CERTIFIED_MIN_BLOCK intervals, while
-    the references pay (CERTIFIED_MIN_GAIN and CERTIFIED_SPLIT_BLOCK). False everywhere
-    where this cannot apply (omega_s <= 0, complex parameters, a defective reference)."""
+    stays off the axis. Each grid interval is tested as q equal parts (q from
+    CERTIFIED_STATES_PER_PART, the block of :func:`_free_about` diagonalised at each part's
+    left end) and is free when all its parts are. A reference at the middle of a block of
+    parts; the blocks left on either side get references of their own, down to
+    CERTIFIED_MIN_BLOCK parts, while the references pay (CERTIFIED_MIN_GAIN and
+    CERTIFIED_SPLIT_BLOCK). False everywhere where this cannot apply (omega_s <= 0, complex
+    parameters, a defective reference)."""
     grid_ws = np.asarray(grid_ws, dtype=float)
-    free = np.zeros(max(grid_ws.size - 1, 0), dtype=bool)
-    if free.size == 0 or grid_ws.min() <= 0.0 or model.dtype is complex:
-        return free
-    coeffs, terms = model.trivial_jacobian_terms(grid_ws)
+    n_intervals = max(grid_ws.size - 1, 0)
+    if n_intervals == 0 or grid_ws.min() <= 0.0 or model.dtype is complex:
+        return np.zeros(n_intervals, dtype=bool)
+    q = int(np.clip(model.n_states // CERTIFIED_STATES_PER_PART, 2, CERTIFIED_MAX_PARTS))
+    fine = np.append((grid_ws[:-1, None] + np.diff(grid_ws)[:, None]
+                      * (np.arange(q) / q)[None, :]).ravel(), grid_ws[-1])
+    free = np.zeros(fine.size - 1, dtype=bool)
+    coeffs, terms = model.trivial_jacobian_terms(fine)
     blocks = [(0, free.size)]
     while blocks:
         a, b = blocks.pop()
         if b - a < CERTIFIED_MIN_BLOCK:
             continue
         r = (a + b) // 2
-        ok = _free_about(model, grid_ws[r], coeffs[a:b + 1] - coeffs[r], terms)
+        ok = _free_about(model, fine[r], coeffs[a:b + 1] - coeffs[r], terms)
         gained = 0 if ok is None else int(ok.sum())
         if gained == 0:
             if b - a >= CERTIFIED_SPLIT_BLOCK:  # (an eigenvalue near the axis at w_r)
@@ -103,7 +115,7 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
         # the runs of intervals left on either side of the reference
         edges = np.flatnonzero(np.diff(np.concatenate([[False], ~ok, [False]]).astype(int)))
         blocks += [(a + s, a + e) for s, e in zip(edges[::2], edges[1::2], strict=True)]
-    return free
+    return free.reshape(n_intervals, q).all(axis=1)
 
 
 def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
@@ -193,9 +205,11 @@ def _free_about(model, omega_r, dc, terms) -> np.ndarray | None:
              * np.maximum(1.0, v_rows))
     # the others' rows: centre from the reference; radius over the others, and over S
     # (through V) times t
-    moved = ends[:, :, None, :] * shift[None, None, :, :]  # (n_intervals, 2, n, 4)
-    low = lam.real + moved.min(axis=1).sum(axis=-1)
-    high = lam.real + moved.max(axis=1).sum(axis=-1)
+    # (the least and largest of dc_m (Y B_m X)_ii over the two ends, summed over m)
+    e_min, e_max = ends.min(axis=1), ends.max(axis=1)  # (n_intervals, 4)
+    s_pos, s_neg = np.maximum(shift, 0.0).T, np.minimum(shift, 0.0).T  # (4, n)
+    low = lam.real + e_min @ s_pos + e_max @ s_neg  # (n_intervals, n)
+    high = lam.real + e_max @ s_pos + e_min @ s_neg
     fixed_other = (R0[None, :] * np.maximum(1.0, v_rows)[:, None] + C @ off_R.T
                    + 4.0 * n * eps * (C @ np.abs(shift).T))  # (n_intervals, n)
     col_S0 = np.abs(F0[:, S]).sum(axis=1)  # F_0's part in the block's columns, scaled by t
