@@ -283,6 +283,52 @@ def test_small_systems_skip_the_floquet_core_and_take_the_monodromy():
         assert np.min(np.abs(forced.multipliers - mu)) < 1e-6
 
 
+def test_core_coupling_from_the_half_period_equals_the_whole_period():
+    """At the half-wave symmetric default orbits (even harmonics only), the core's Floquet
+    solutions and coupling harmonics from the first half period (_half_period_harmonics)
+    against the same from the whole period, for the core and a core grown by six: the
+    multipliers, the others' shifts and ratios, the core's ratios and weights and the
+    effective matrix (up to the eigenvectors' phases: its diagonal and |entries|) to
+    rounding (measured 3e-15, 1e-22 / 9e-8, 2e-11, 3e-11, 3e-20 / 2e-7). Not taken where
+    odd harmonics are kept or the steps are odd."""
+    import conductor_cli.engine.reduced_floquet as rf
+    from conductor_cli.engine.floquet_perturbation import pair_terms
+
+    problem, orbits = _orbits(8)
+    hb = problem.hb
+    for z, ws in orbits:
+        C, omega = hb.split(z)
+        period = 2.0 * np.pi / omega
+        lam, V = np.linalg.eig(averaged_jacobian(hb, C, ws))
+        M = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V), even_only=True)
+        ratio = np.max(pair_terms(lam, M, omega, period).ratio, axis=1)
+        first = rf.core_set(lam, ratio, np.zeros(lam.size), omega, 1e-2, np.inf)
+        grown = first.copy()
+        grown[np.argsort(np.abs(lam.real))[:6]] = True
+        for core in (first, rf.conjugate_closure(lam, grown)):
+            K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
+            assert rf._half_period_harmonics(lam, M, K, W, omega, 256) is not None
+            assert rf._half_period_harmonics(lam, M, K, W, omega, 255) is None
+            half = rf.core_coupling(lam, M, core, omega, 256, negligible=0.0)
+            with pytest.MonkeyPatch.context() as mp:
+                mp.setattr(rf, "_half_period_harmonics", lambda *args: None)
+                full = rf.core_coupling(lam, M, core, omega, 256, negligible=0.0)
+            perm = np.array([int(np.argmin(np.abs(half.mu - m))) for m in full.mu])
+            assert np.unique(perm).size == perm.size
+            assert np.max(np.abs(half.mu[perm] - full.mu)) < 1e-13
+            scale = period * np.max(np.abs(full.shift_other))
+            assert period * np.max(np.abs(half.shift_other - full.shift_other)) < 1e-12 * scale
+            assert np.allclose(half.ratio_other, full.ratio_other, rtol=1e-9, atol=0)
+            assert np.allclose(half.ratio_core[perm], full.ratio_core, rtol=1e-9, atol=0)
+            assert np.allclose(half.weight_core[perm], full.weight_core, rtol=1e-9, atol=0)
+            eff_h, eff_f = half.effective[np.ix_(perm, perm)], full.effective
+            size = np.max(np.abs(eff_f))
+            assert np.max(np.abs(np.diag(eff_h) - np.diag(eff_f))) < 1e-10 * size
+            assert np.max(np.abs(np.abs(eff_h) - np.abs(eff_f))) < 1e-10 * size
+        odd_kept = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V))
+        assert rf._half_period_harmonics(lam, odd_kept, K, W, omega, 256) is None
+
+
 def test_skipped_harmonics_change_nothing():
     """The half-wave symmetric default orbits have no odd harmonics in their Jacobian: the
     harmonics skipped by the bound of second_order leave every correction and ratio as they

@@ -180,14 +180,22 @@ def _time_parts(M: EigenbasisHarmonics, rows, cols, omega: float, times: np.ndar
 def core_propagators(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray,
                      omega: float, steps: int) -> np.ndarray:
     """Phi_K(t_k), k = 0..steps, of y_K' = (diag(lam_K) + P_KK(t)) y_K (Magnus)."""
-    K = np.nonzero(core)[0]
+    return _core_propagators_over(lam, M, np.nonzero(core)[0], omega, 2.0 * np.pi / omega,
+                                  steps)
+
+
+def _core_propagators_over(lam, M: EigenbasisHarmonics, K, omega: float, span: float,
+                           steps: int) -> np.ndarray:
+    """Phi_K(t_k) = the propagators of :func:`core_propagators` at t_k = k span / steps,
+    k = 0..steps, over [0, span] (the same Magnus steps as the whole period's when span /
+    steps = T / its steps)."""
 
     def jacobian_at(times):
         out = _time_parts(M, K, K, omega, times)
         out[:, np.arange(K.size), np.arange(K.size)] += lam[K]
         return out
 
-    return magnus_propagators(jacobian_at, 2.0 * np.pi / omega, steps)
+    return magnus_propagators(jacobian_at, span, steps)
 
 
 def core_monodromy(lam, M: EigenbasisHarmonics, core, omega, steps):
@@ -247,6 +255,67 @@ def negligible_grid_harmonics(H: np.ndarray, G: np.ndarray, gap: np.ndarray,
     return small & small[minus]
 
 
+#: largest deviation of Phi(T/2) v_j e^(-beta_j T/2) from +-v_j (relative to v_j) for which
+#: core_coupling takes the core's Floquet solutions over the second half period from the
+#: first (a larger one: two exponents of the half-period propagator with the same square)
+HALF_PERIOD_SIGN_TOL = 1e-8
+
+
+def _half_period_harmonics(lam, M: EigenbasisHarmonics, K, W, omega: float, steps: int):
+    """(mu, vectors, beta, H, G) of :func:`core_coupling` from the first half period, or
+    None where the coupling does not have period T/2 (a layer of odd harmonic k, odd
+    ``steps``) or the core's Floquet solutions are not +-periodic over T/2.
+
+    With only even harmonics, P(t + T/2) = P(t), so Phi(t + T/2) = Phi(t) Phi(T/2) and
+    Phi(T) = Phi(T/2)^2: the eigenvectors v_j of Phi(T) are those of Phi(T/2), with
+    Phi(T/2) v_j = s_j e^(beta_j T/2) v_j, s_j = +-1 (beta_j = log(mu_j) / T, the principal
+    root). So Y(t + T/2) = Y(t) diag(s) and Y^-1(t + T/2) = diag(s) Y^-1(t): the samples
+    P_WK Y and Y^-1 P_KW of the second half are those of the first times s, and over the
+    grid of 2m samples their harmonics are those of the first m: for a column (row) with
+    s = +1 only the even grid harmonics, 2 g, equal to the m-point DFT's g-th / m; with
+    s = -1 only the odd ones, 2 g + 1, the m-point DFT of the samples times e^(-i pi n / m).
+    Half the Magnus steps, time parts, products, inverses and transforms; the same numbers
+    to rounding (a test holds them to the whole period's)."""
+    orders = getattr(M, "orders", None)
+    if steps % 2 or orders is None or np.any(np.asarray(orders) % 2):
+        return None
+    m = steps // 2
+    period = 2.0 * np.pi / omega
+    Phi = _core_propagators_over(lam, M, K, omega, 0.5 * period, m)
+    half = Phi[-1]
+    mu, vectors = np.linalg.eig(half @ half)
+    beta = np.log(mu.astype(complex)) / period
+    moved = (half @ vectors) * np.exp(-0.5 * period * beta)[None, :]
+    s = np.where(np.real(np.sum(np.conj(vectors) * moved, axis=0)) >= 0.0, 1.0, -1.0)
+    scale = np.linalg.norm(vectors, axis=0)
+    if np.any(np.linalg.norm(moved - vectors * s, axis=0) > HALF_PERIOD_SIGN_TOL * scale):
+        return None
+    times = period * np.arange(m) / steps
+    Y = (Phi[:-1] @ vectors) * np.exp(-np.outer(times, beta))[:, None, :]  # (m, K, j)
+    Y_inv = np.linalg.inv(Y)
+    twist = np.exp(-1j * np.pi * np.arange(m) / m)  # e^(-2 pi i n / (2 m))
+    even, odd = s > 0, s < 0
+
+    def grid_harmonics(samples, axis):  # (m, a, b) -> (2 m, a, b); axis: the column axis
+        out = np.zeros((steps,) + samples.shape[1:], dtype=complex)
+        for sel, first, factor in ((even, 0, None), (odd, 1, twist)):
+            if not sel.any():
+                continue
+            part = samples[:, :, sel] if axis == 2 else samples[:, sel, :]
+            if factor is not None:
+                part = part * factor[:, None, None]
+            block = np.fft.fft(part, axis=0) / m
+            if axis == 2:
+                out[first::2][:, :, sel] = block
+            else:
+                out[first::2][:, sel, :] = block
+        return out
+
+    H = grid_harmonics(_time_parts(M, W, K, omega, times) @ Y, axis=2)  # (f, W, j)
+    G = grid_harmonics(Y_inv @ _time_parts(M, K, W, omega, times), axis=1)  # (f, j, W)
+    return mu, vectors, beta, H, G
+
+
 def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, omega: float,
                   steps: int, negligible: float = 1e-15) -> CoreCoupling:
     """The core's Floquet solutions over the Magnus grid and their second-order coupling with
@@ -254,15 +323,19 @@ def core_coupling(lam: np.ndarray, M: EigenbasisHarmonics, core: np.ndarray, ome
     :func:`negligible_grid_harmonics` proves negligible are skipped."""
     period = 2.0 * np.pi / omega
     K, W = np.nonzero(core)[0], np.nonzero(~core)[0]
-    Phi = core_propagators(lam, M, core, omega, steps)
-    mu, vectors = np.linalg.eig(Phi[-1])
-    beta = np.log(mu.astype(complex)) / period
-    times = period * np.arange(steps) / steps
-    Y = (Phi[:-1] @ vectors) * np.exp(-np.outer(times, beta))[:, None, :]  # (m, K, j)
-    Y_inv = np.linalg.inv(Y)
-    # harmonics over the grid: index f holds e^{i k_f omega t}, k_f = fftfreq
-    H = np.fft.fft(_time_parts(M, W, K, omega, times) @ Y, axis=0) / steps  # (f, W, j)
-    G = np.fft.fft(Y_inv @ _time_parts(M, K, W, omega, times), axis=0) / steps  # (f, j, W)
+    halves = _half_period_harmonics(lam, M, K, W, omega, steps)
+    if halves is not None:
+        mu, vectors, beta, H, G = halves
+    else:
+        Phi = core_propagators(lam, M, core, omega, steps)
+        mu, vectors = np.linalg.eig(Phi[-1])
+        beta = np.log(mu.astype(complex)) / period
+        times = period * np.arange(steps) / steps
+        Y = (Phi[:-1] @ vectors) * np.exp(-np.outer(times, beta))[:, None, :]  # (m, K, j)
+        Y_inv = np.linalg.inv(Y)
+        # harmonics over the grid: index f holds e^{i k_f omega t}, k_f = fftfreq
+        H = np.fft.fft(_time_parts(M, W, K, omega, times) @ Y, axis=0) / steps  # (f, W, j)
+        G = np.fft.fft(Y_inv @ _time_parts(M, K, W, omega, times), axis=0) / steps
     k_of = np.rint(np.fft.fftfreq(steps, d=1.0 / steps)).astype(int)
     minus = (-np.arange(steps)) % steps
     lam_W = lam[W]
