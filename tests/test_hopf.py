@@ -190,6 +190,7 @@ def test_an_interval_is_free_only_when_all_its_parts_are(monkeypatch):
     the first four), those by the crossing are not, and the interval is not free."""
     model = ConductorModel(ModelParams.from_dict({"beam_modes": 40}))
     monkeypatch.setattr(hopf, "CERTIFIED_STATES_PER_PART", 1)  # (q = CERTIFIED_MAX_PARTS)
+    monkeypatch.setattr(hopf, "CERTIFIED_MIN_BLOCK", 1)  # (a reference for one interval)
     q = hopf.CERTIFIED_MAX_PARTS
     hopfs = hopf.find_hopf_points(model, (350.0, 364.0), certify=False)
     assert len(hopfs) == 1 and 362.0 < hopfs[0].omega_s < 364.0

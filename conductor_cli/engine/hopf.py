@@ -106,11 +106,11 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
         ok = _free_about(model, fine[r], coeffs[a:b + 1] - coeffs[r], terms)
         gained = 0 if ok is None else int(ok.sum())
         if gained == 0:
-            if b - a >= CERTIFIED_SPLIT_BLOCK:  # (an eigenvalue near the axis at w_r)
+            if b - a >= CERTIFIED_SPLIT_BLOCK * q:  # (an eigenvalue near the axis at w_r)
                 blocks += [(a, r), (r, b)]
             continue
         free[a:b] |= ok
-        if gained < CERTIFIED_MIN_GAIN and b - a < CERTIFIED_SPLIT_BLOCK:
+        if gained < CERTIFIED_MIN_GAIN and b - a < CERTIFIED_SPLIT_BLOCK * q:
             continue  # the spectrum moves too fast here for a reference to pay
         # the runs of intervals left on either side of the reference
         edges = np.flatnonzero(np.diff(np.concatenate([[False], ~ok, [False]]).astype(int)))
