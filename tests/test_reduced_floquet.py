@@ -37,6 +37,18 @@ def _orbits(N: int):
     return _embedded_orbits(N, list(_TARGETS))
 
 
+def _eigen_orbits(N: int, even_only: bool = False):
+    """Per default orbit with N modes: (hb, C, omega, omega_s, period, lam, V, M), the
+    averaged Jacobian's exponents and eigenvectors and the eigenbasis harmonics."""
+    problem, orbits = _orbits(N)
+    hb = problem.hb
+    for z, ws in orbits:
+        C, omega = hb.split(z)
+        lam, V = np.linalg.eig(averaged_jacobian(hb, C, ws))
+        M = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V), even_only=even_only)
+        yield hb, C, omega, ws, 2.0 * np.pi / omega, lam, V, M
+
+
 def _two_damper_problem():
     params = ModelParams.from_dict({"beam_modes": 5, "lock_in_mode": 2, "dampers": [
         {"xi_s": 0.1, "gamma": 30.0}, {"xi_s": 0.8, "alpha_1": 0.02}]})
@@ -294,13 +306,7 @@ def test_core_coupling_from_the_half_period_equals_the_whole_period():
     import conductor_cli.engine.reduced_floquet as rf
     from conductor_cli.engine.floquet_perturbation import pair_terms
 
-    problem, orbits = _orbits(8)
-    hb = problem.hb
-    for z, ws in orbits:
-        C, omega = hb.split(z)
-        period = 2.0 * np.pi / omega
-        lam, V = np.linalg.eig(averaged_jacobian(hb, C, ws))
-        M = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V), even_only=True)
+    for hb, C, omega, ws, period, lam, V, M in _eigen_orbits(8, even_only=True):
         ratio = np.max(pair_terms(lam, M, omega, period).ratio, axis=1)
         first = rf.core_set(lam, ratio, np.zeros(lam.size), omega, 1e-2, np.inf)
         grown = first.copy()
@@ -333,13 +339,7 @@ def test_skipped_harmonics_change_nothing():
     """The half-wave symmetric default orbits have no odd harmonics in their Jacobian: the
     harmonics skipped by the bound of second_order leave every correction and ratio as they
     are with all harmonics kept."""
-    problem, orbits = _orbits(8)
-    hb = problem.hb
-    for z, ws in orbits:
-        C, omega = hb.split(z)
-        period = 2.0 * np.pi / omega
-        lam, V = np.linalg.eig(averaged_jacobian(hb, C, ws))
-        M = eigenbasis_harmonics(hb, C, ws, V, np.linalg.inv(V))
+    for _, _, omega, _, period, lam, _, M in _eigen_orbits(8):
         odd = list(range(0, M.count, 2))  # k = i + 1 odd
         assert max(np.max(np.abs(M.matrix(i))) for i in odd) < 1e-12 * np.max(
             np.abs(M.matrix(1)))
