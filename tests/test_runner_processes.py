@@ -50,9 +50,19 @@ def write_study(tmp_path: Path, text: str) -> Path:
     return path
 
 
+def _default_stop_signals() -> None:
+    """In the child before exec: SIGINT and SIGTERM as in a terminal's foreground job. An
+    ignored signal is inherited across exec, and conductor keeps an inherited 'ignore' (a
+    background job's). A test run started in the background of a non-interactive shell has
+    SIGINT ignored (bash does that without job control) and would pass it on: the sweep
+    then ran to its end, exit 0 and no message, after a SIGINT during plotting."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def start(*args: str) -> subprocess.Popen:
     return subprocess.Popen([EXE, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_stop_signals)
 
 
 def children(pid: int) -> list[int]:
