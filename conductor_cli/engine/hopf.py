@@ -97,24 +97,27 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
                       * (np.arange(q) / q)[None, :]).ravel(), grid_ws[-1])
     free = np.zeros(fine.size - 1, dtype=bool)
     coeffs, terms = model.trivial_jacobian_terms(fine)
-    blocks = [(0, free.size)]
+    blocks = [(0, free.size, False)]  # (first part, end, a half of a block that gained 0)
     while blocks:
-        a, b = blocks.pop()
+        a, b, halved = blocks.pop()
         if b - a < CERTIFIED_MIN_BLOCK:
             continue
         r = (a + b) // 2
         ok = _free_about(model, fine[r], coeffs[a:b + 1] - coeffs[r], terms)
         gained = 0 if ok is None else int(ok.sum())
         if gained == 0:
-            if b - a >= CERTIFIED_SPLIT_BLOCK * q:  # (an eigenvalue near the axis at w_r)
-                blocks += [(a, r), (r, b)]
+            # (an eigenvalue near the axis at w_r): the halves get references of their own,
+            # but not the halves of a half that gained nothing either (no interval of the
+            # window may be excludable: the default model's at N = 200)
+            if b - a >= CERTIFIED_SPLIT_BLOCK * q and not halved:
+                blocks += [(a, r, True), (r, b, True)]
             continue
         free[a:b] |= ok
         if gained < CERTIFIED_MIN_GAIN and b - a < CERTIFIED_SPLIT_BLOCK * q:
             continue  # the spectrum moves too fast here for a reference to pay
         # the runs of intervals left on either side of the reference
         edges = np.flatnonzero(np.diff(np.concatenate([[False], ~ok, [False]]).astype(int)))
-        blocks += [(a + s, a + e) for s, e in zip(edges[::2], edges[1::2], strict=True)]
+        blocks += [(a + s, a + e, False) for s, e in zip(edges[::2], edges[1::2], strict=True)]
     return free.reshape(n_intervals, q).all(axis=1)
 
 
