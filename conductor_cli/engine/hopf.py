@@ -51,10 +51,11 @@ CERTIFIED_SCAN_STATES = 64
 #: a block of interval parts (crossing_free_intervals) this short, or one where a reference
 #: excluded fewer parts, gets the eigenvalues at its grid points instead of another reference
 CERTIFIED_MIN_BLOCK = 6
-#: a block at least this long whose reference excluded no interval is split in two halves
-#: with references of their own; a shorter block's runs left on either side of its
-#: reference get references of their own only when it excluded CERTIFIED_MIN_GAIN
-#: parts (a reference costs about two and a half eigenvalue problems at 410 states)
+#: a block of at least this many grid intervals whose reference excluded nothing is split
+#: in two halves with references of their own (a half that excluded nothing too is not
+#: split again); a shorter block's runs left on either side of its reference get references
+#: of their own only when it excluded CERTIFIED_MIN_GAIN parts (a reference costs about two
+#: and a half eigenvalue problems at 410 states)
 CERTIFIED_SPLIT_BLOCK = 48
 CERTIFIED_MIN_GAIN = 8
 #: the eigenvalues crossing_free_intervals diagonalises exactly per part (the wake pair
@@ -85,9 +86,9 @@ def crossing_free_intervals(model: ConductorModel, grid_ws: np.ndarray) -> np.nd
     CERTIFIED_STATES_PER_PART, the block of :func:`_free_about` diagonalised at each part's
     left end) and is free when all its parts are. A reference at the middle of a block of
     parts; the blocks left on either side get references of their own, down to
-    CERTIFIED_MIN_BLOCK parts, while the references pay (CERTIFIED_MIN_GAIN and
-    CERTIFIED_SPLIT_BLOCK). False everywhere where this cannot apply (omega_s <= 0, complex
-    parameters, a defective reference)."""
+    CERTIFIED_MIN_BLOCK parts, while the references pay (CERTIFIED_MIN_GAIN parts and
+    CERTIFIED_SPLIT_BLOCK intervals). False everywhere where this cannot apply (omega_s <= 0,
+    complex parameters, a defective reference)."""
     grid_ws = np.asarray(grid_ws, dtype=float)
     n_intervals = max(grid_ws.size - 1, 0)
     if n_intervals == 0 or grid_ws.min() <= 0.0 or model.dtype is complex:

@@ -261,6 +261,24 @@ def negligible_grid_harmonics(H: np.ndarray, G: np.ndarray, gap: np.ndarray,
 HALF_PERIOD_SIGN_TOL = 1e-8
 
 
+def _grid_harmonics_of_halves(samples: np.ndarray, signs: np.ndarray) -> np.ndarray:
+    """The 2m-point grid harmonics (FFT / 2m, numpy's order) of samples over a whole period
+    whose second half is the first, ``samples`` (m, a, b), times ``signs`` (b,) = +-1 per
+    column: a column with +1 has only the even harmonics 2g, the m-point DFT's g-th / m; one
+    with -1 only the odd ones 2g + 1, the m-point DFT of the samples times e^(-i pi n / m)."""
+    m = samples.shape[0]
+    out = np.zeros((2 * m,) + samples.shape[1:], dtype=complex)
+    for sign, first in ((1.0, 0), (-1.0, 1)):
+        sel = signs == sign
+        if not sel.any():
+            continue
+        part = samples[:, :, sel]
+        if first:
+            part = part * np.exp(-1j * np.pi * np.arange(m) / m)[:, None, None]
+        out[first::2][:, :, sel] = np.fft.fft(part, axis=0) / m
+    return out
+
+
 def _half_period_harmonics(lam, M: EigenbasisHarmonics, K, W, omega: float, steps: int):
     """(mu, vectors, beta, H, G) of :func:`core_coupling` from the first half period, or
     None where the coupling does not have period T/2 (a layer of odd harmonic k, odd
@@ -270,10 +288,9 @@ def _half_period_harmonics(lam, M: EigenbasisHarmonics, K, W, omega: float, step
     Phi(T) = Phi(T/2)^2: the eigenvectors v_j of Phi(T) are those of Phi(T/2), with
     Phi(T/2) v_j = s_j e^(beta_j T/2) v_j, s_j = +-1 (beta_j = log(mu_j) / T, the principal
     root). So Y(t + T/2) = Y(t) diag(s) and Y^-1(t + T/2) = diag(s) Y^-1(t): the samples
-    P_WK Y and Y^-1 P_KW of the second half are those of the first times s, and over the
-    grid of 2m samples their harmonics are those of the first m: for a column (row) with
-    s = +1 only the even grid harmonics, 2 g, equal to the m-point DFT's g-th / m; with
-    s = -1 only the odd ones, 2 g + 1, the m-point DFT of the samples times e^(-i pi n / m).
+    P_WK Y and Y^-1 P_KW of the second half are those of the first times s (per column,
+    per row), and their grid harmonics follow from the first half's
+    (:func:`_grid_harmonics_of_halves`).
     Half the Magnus steps, time parts, products, inverses and transforms; the same numbers
     to rounding (a test holds them to the whole period's)."""
     orders = getattr(M, "orders", None)
@@ -293,26 +310,9 @@ def _half_period_harmonics(lam, M: EigenbasisHarmonics, K, W, omega: float, step
     times = period * np.arange(m) / steps
     Y = (Phi[:-1] @ vectors) * np.exp(-np.outer(times, beta))[:, None, :]  # (m, K, j)
     Y_inv = np.linalg.inv(Y)
-    twist = np.exp(-1j * np.pi * np.arange(m) / m)  # e^(-2 pi i n / (2 m))
-    even, odd = s > 0, s < 0
-
-    def grid_harmonics(samples, axis):  # (m, a, b) -> (2 m, a, b); axis: the column axis
-        out = np.zeros((steps,) + samples.shape[1:], dtype=complex)
-        for sel, first, factor in ((even, 0, None), (odd, 1, twist)):
-            if not sel.any():
-                continue
-            part = samples[:, :, sel] if axis == 2 else samples[:, sel, :]
-            if factor is not None:
-                part = part * factor[:, None, None]
-            block = np.fft.fft(part, axis=0) / m
-            if axis == 2:
-                out[first::2][:, :, sel] = block
-            else:
-                out[first::2][:, sel, :] = block
-        return out
-
-    H = grid_harmonics(_time_parts(M, W, K, omega, times) @ Y, axis=2)  # (f, W, j)
-    G = grid_harmonics(Y_inv @ _time_parts(M, K, W, omega, times), axis=1)  # (f, j, W)
+    H = _grid_harmonics_of_halves(_time_parts(M, W, K, omega, times) @ Y, s)  # (f, W, j)
+    G = _grid_harmonics_of_halves(  # (f, j, W): Y^-1's rows carry the signs
+        (Y_inv @ _time_parts(M, K, W, omega, times)).swapaxes(1, 2), s).swapaxes(1, 2)
     return mu, vectors, beta, H, G
 
 
